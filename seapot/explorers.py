@@ -1,15 +1,13 @@
 """Exploration mechanisms for a sub-space MDP (paper section 3.2, "Sub-space exploration").
 
-SEAPoT explores only inside an extracted sub-space, until a local goal is reached. How it
-explores is pluggable: every explorer sees sub-space (local) state indices, chooses parent
-actions from A', and, if it learns, hands back a local policy to compose with the source
-policy. Four ship here:
-- `rmax`: R-MAX on M' (the paper's choice, known threshold m = 1). Unknown pairs are valued at
-  an upper bound on returns inside M' (the best goal's potential, or the best source value of
-  a closure state where the task itself may end inside), rather than r_max / (1 - gamma): as
-  optimistic as R-MAX needs, and no more, so exploration is aimed.
-- `qlearning`: tabular Q-learning on M', epsilon-greedy, to show another learner plugs in.
-- `random`: random actions until a goal is reached; learns nothing (Figure 4's baseline).
+SEAPoT explores only inside an extracted sub-space; how it explores is pluggable. Every
+explorer works in parent states, chooses actions from A', and gets the same prior: what the
+agent's target model predicts (`ExplorerContext`). Four ship here:
+- `rmax`: R-MAX on M' (the paper's choice, known threshold m = 1). An untried pair is worth
+  what the target model predicts of it (optimism "model") or an upper bound on returns in M'
+  (optimism "bound", classic R-MAX). Local goals are worth their potential (Lemma 3.7).
+- `qlearning`: tabular Q-learning on M', epsilon-greedy, its table started at the prior.
+- `random`: random actions until a local goal is reached; learns nothing (Figure 4's baseline).
 - `epsilon_greedy`: the source policy with a random action 10% of the time; learns nothing
   (Figure 4's other baseline).
 """
@@ -17,299 +15,298 @@ policy. Four ship here:
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Callable
 
 import numpy as np
 
 from seapot import planning
 from seapot.exceptions import ConfigError
-from seapot.rmax import RMaxAgent, RMaxConfig
 from seapot.subspace import Subspace
+from seapot.target_model import TargetModel
 
 
-class Explorer(Protocol):
-    name: str
-    learns: bool
-    conservative: bool
+@dataclass
+class ExplorerContext:
+    """What every explorer may use: the target model, the source policy and the settings.
 
-    def act(self, local: int, rng: np.random.Generator) -> int: ...
-    def observe(self, local: int, action: int, reward: float, local_next: int, done: bool) -> bool: ...
-    def grow(self, local: int, potential: float | None) -> None: ...
-    def demote_goal(self, local: int) -> None: ...
-    def local_policy(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None: ...
-    def successors(self, local: int, action: int) -> np.ndarray: ...
+    Attributes:
+        model: the agent's target model (its rows are the prior of untried pairs).
+        source_policy: pi^S, int (S,).
+        potential: maps parent states to local-goal potentials.
+        optimism: "model" (untried pairs as the model predicts, except what the source wrote
+            off, see `optimistic_pairs`) or "bound" (every untried pair: classic R-MAX).
+        bound: the value of an optimistic pair.
+        near: the states around the change, where what the source wrote off is looked at again.
+        opened: the sub-space was extracted where the sensor saw farther than in the source.
+        learned_rows: "model" (a tried pair's row is the target model's) or "empirical" (only
+            what was seen in the target, as R-MAX learning T' afresh: the paper's variant).
+        gamma, m, epsilon, alpha: discount, R-MAX's known threshold, the random-action rate of
+            the epsilon-greedy explorers, Q-learning's step size.
+    """
 
-
-@dataclass(frozen=True)
-class ExplorerSettings:
-    """Settings shared by the explorers (each uses what applies to it)."""
-
+    model: TargetModel
+    source_policy: np.ndarray
+    potential: Callable[[np.ndarray], np.ndarray]
+    optimism: str = "model"
+    bound: float = 0.0
+    learned_rows: str = "model"
+    near: np.ndarray | None = None
+    opened: bool = False
     gamma: float = 0.95
-    m: int = 1  # R-MAX known threshold (the paper's 1)
-    epsilon: float = 0.1  # epsilon-greedy / Q-learning exploration rate (the paper's 10%)
-    alpha: float = 0.5  # Q-learning step size
-    spare: int = 64  # room for states met while exploring that the source never reached
+    m: int = 1
+    epsilon: float = 0.1
+    alpha: float = 0.5
 
 
-class RMaxExplorer:
-    """R-MAX on the sub-space MDP; its exploit policy is the local policy."""
+class Explorer:
+    """The base of every explorer: learns nothing and has no local policy unless it says so."""
+
+    name = "explorer"
+    learns = False  # whether it has a local policy to compose, and a stopping rule of its own
+
+    def __init__(self, sub: Subspace, ctx: ExplorerContext) -> None:
+        self.sub, self.ctx = sub, ctx
+        self.actions = np.asarray(sub.actions, dtype=np.int64)
+
+    def act(self, state: int, rng: np.random.Generator) -> int:
+        return int(self.actions[rng.integers(self.actions.size)])
+
+    def observe(self, state: int, action: int, reward: float, next_state: int, done: bool) -> None:
+        """One transition inside the sub-space (the target model has already seen it)."""
+
+    def refresh(self) -> None:
+        """The target model changed (a change met again, a grown sub-space)."""
+
+    def greedy(self, state: int) -> int | None:
+        """The local policy's action at a closure state, or None where it has none."""
+        return None
+
+    def known(self, state: int, action: int) -> bool:
+        return self.ctx.model.known(state, action, self.ctx.m)
+
+    def settled(self) -> bool:
+        """Whether exploring further could still pay (its own stopping rule); learning nothing,
+        it stops at the first local goal."""
+        return True
+
+    def local_policy(self) -> dict[int, int]:
+        """The local policy on the closure: parent state -> action, where it has one."""
+        policy = {}
+        for s in self.sub.closure.tolist():
+            a = self.greedy(s)
+            if a is not None:
+                policy[s] = a
+        return policy
+
+
+class RMaxExplorer(Explorer):
+    """R-MAX on the sub-space MDP M', re-solved whenever what it knows changes."""
 
     name = "rmax"
     learns = True
-    conservative = True  # its local values count only what was seen: fit to compare with the source
 
-    def __init__(self, sub: Subspace, settings: ExplorerSettings, source_policy: np.ndarray, n_actions: int,
-                 bound: float) -> None:
-        self.sub = sub
-        self.capacity = sub.n_local + settings.spare
-        mask = np.zeros(n_actions, bool)
-        mask[sub.actions] = True
-        goals = np.array([sub.to_local(g) for g in sub.local_goals], dtype=np.int64)
-        bonus = sub.potentials
-        self.top = float(bonus.max()) if bonus.size else 0.0
-        gamma = settings.gamma
-        # Unknown pairs are worth the bound: no return inside M' can beat it, so R-MAX stays
-        # optimistic (it never prefers circling known states to trying something new).
-        config = RMaxConfig(gamma=gamma, m=settings.m, r_max=(1.0 - gamma) * max(bound, self.top))
-        self.agent = RMaxAgent(self.capacity, n_actions, config, action_mask=mask,
-                               terminal_states=goals, terminal_rewards=bonus)
-        self.is_slip = None
-        self.max_m = settings.m
-        self.prior = None  # what untried pairs of the first states are worth (set_prior)
+    def __init__(self, sub: Subspace, ctx: ExplorerContext) -> None:
+        super().__init__(sub, ctx)
+        self.q = np.zeros((0, ctx.model.n_actions))
+        self.gap = np.inf  # what optimism adds to the value at the change
+        self.refresh()
 
-    def confirm_slips(self, is_slip, extra: int) -> None:
-        """Ask up to `extra` more visits of a pair whose every outcome so far is a slip.
+    def act(self, state: int, rng: np.random.Generator) -> int:
+        q = self.q[self.sub.to_local(state)]
+        best = q.max()
+        prefer = self.ctx.model.greedy(state, int(self.ctx.source_policy[state]))
+        if np.isfinite(q[prefer]) and q[prefer] >= best - self.ctx.model.tie:
+            return prefer
+        top = np.flatnonzero(q >= best - 1e-9)
+        return int(top[rng.integers(top.size)])
 
-        `is_slip(s, a, s2)` (parent states) says whether s2 is one of the source's outcomes of
-        (s, a) other than its likeliest. With m = 1 in an 80/20 world, one forward that slipped
-        would otherwise be known for good as "forward turns here", and a doorway that slipped
-        twice can wall a room in: R-MAX then circles in it for the rest of the episode.
-        """
-        self.is_slip, self.max_m = is_slip, self.agent.config.m + int(extra)
+    def observe(self, state: int, action: int, reward: float, next_state: int, done: bool) -> None:
+        self.refresh()
 
-    def reopen_slips(self) -> int:
-        """Make pairs known only from slips unknown (optimistic) again; returns how many.
+    def greedy(self, state: int) -> int | None:
+        i = self.sub.to_local(state)
+        if i is None or i >= self.q.shape[0] or not np.isfinite(self.q[i].max()):
+            return None
+        return int(self.q[i].argmax())
 
-        For a sub-space gone stale: everything in reach is known and no good goal is, which is
-        what a doorway whose forward slipped every time it was tried looks like. Trying those
-        pairs once more costs a few steps and finds such a way if there is one.
-        """
-        if self.is_slip is None:
-            return 0
-        ag, reopened = self.agent, 0
-        for local, a in np.argwhere(ag.known & ~ag.pinned[:, None]):
-            if local < len(self.sub.parent) and self._only_slips(int(local), int(a)):
-                prior = self.prior[local, a] if self.prior is not None and local < self.prior.shape[0] \
-                    else ag.config.v_max
-                ag.forget(int(local), int(a), float(prior))
-                reopened += 1
-        return reopened
+    def settled(self) -> bool:
+        """No untried pair in the closure could still beat the known detour: optimism adds
+        (nearly) nothing to the value where the change was seen."""
+        return self.gap <= self.ctx.model.tie
 
-    def set_prior(self, q: np.ndarray) -> None:
-        """Value unknown pairs of the first len(q) local states at q (the source's Q-values).
+    def refresh(self) -> None:
+        """Build M' from the target model and what was seen, and solve it, with and without
+        optimism (the difference at the change is what exploring may still gain)."""
+        arrays, value0, hopeful = self._build()
+        gamma = self.ctx.gamma
+        value, _ = planning.value_iteration(arrays, gamma=gamma, value0=value0)
+        self.q = planning.q_values(arrays, value, gamma)
+        centre = self.sub.to_local(self.sub.state)
+        if not hopeful.any():
+            self.gap = 0.0
+            return
+        plain = planning.PlanningArrays(arrays.succ, self._plain_cont, self._plain_rsa, arrays.order)
+        plain_value, _ = planning.value_iteration(plain, gamma=gamma, value0=value0)
+        self.gap = float(value[centre] - plain_value[centre])
 
-        Still optimistic where the change bites (the source expects to pass where it now
-        cannot), but no longer uniformly so: R-MAX walks the source's way and explores only
-        where that way fails, instead of trying every pair of a sub-space whose dynamics the
-        change never touched (a sensor seeing an obstacle from afar extracts such sub-spaces).
-        """
-        ag = self.agent
-        n = q.shape[0]
-        v_max = ag.config.v_max
-        prior = np.where(np.isfinite(q), np.minimum(q, v_max), v_max)
-        self.prior = prior
-        unknown = ag.allowed[:n] & ~ag.known[:n]
-        ag.arrays.rsa[:n] = np.where(unknown, prior, ag.arrays.rsa[:n])
-        fresh = ~ag.pinned[:n] & ~ag.known[:n].any(axis=1)
-        ag.value[:n] = np.where(fresh, ag.arrays.rsa[:n].max(axis=1), ag.value[:n])
-        ag.sweeper.propagated[:] = ag.value
+    def _build(self) -> tuple[planning.PlanningArrays, np.ndarray]:
+        ctx, sub, model = self.ctx, self.sub, self.ctx.model
+        self._admit_successors()
+        parent = np.asarray(sub.parent, dtype=np.int64)
+        L, A = parent.size, model.n_actions
+        arr = model.arrays
+        succ_p, cont, rsa = arr.succ[parent].astype(np.int64), arr.cont[parent].copy(), arr.rsa[parent].copy()
+        known = model.known_mask(parent, ctx.m)
+        if ctx.learned_rows == "empirical":
+            succ_p, cont, rsa = _empirical(model.experience.seen, parent, succ_p.shape[2], known, succ_p, cont, rsa)
+        hopeful = optimistic_pairs(ctx, parent, ~known)
+        allowed = np.zeros(A, bool)
+        allowed[self.actions] = True
+        rsa[:, ~allowed] = -np.inf
+        hopeful &= allowed[None, :]
+        plain_rsa, plain_cont = rsa.copy(), cont
+        rsa = np.where(hopeful, ctx.bound, rsa)
+        cont = np.where(hopeful[:, :, None], 0.0, cont)
+        # Successors outside M' only sit on padding (real ones were admitted as goals).
+        lut = np.full(model.n_states, -1, np.int64)
+        lut[parent] = np.arange(L)
+        succ_l = lut[succ_p]
+        cont = np.where(succ_l >= 0, cont, 0.0)
+        self._plain_cont = np.ascontiguousarray(np.where(succ_l >= 0, plain_cont, 0.0))
+        self._plain_rsa = plain_rsa
+        succ = np.maximum(succ_l, 0).astype(np.int32)
+        goal = ~np.isin(parent, sub.closure)
+        value = np.zeros(L)
+        value[goal] = ctx.potential(parent[goal]) if goal.any() else 0.0
+        order = np.flatnonzero(~goal).astype(np.int32)
+        return planning.PlanningArrays(succ, np.ascontiguousarray(cont), rsa, order), value, hopeful
 
-    def act(self, local: int, rng: np.random.Generator) -> int:
-        return self.agent.act(local, rng)
-
-    def observe(self, local: int, action: int, reward: float, local_next: int, done: bool) -> bool:
-        """Learn one transition; True when it made a pair known."""
-        ag = self.agent
-        if self.is_slip is not None and not done and not ag.known[local, action] \
-                and ag.model.total[local, action] + 1 >= ag.m_pair[local, action] < self.max_m \
-                and self._only_slips(local, action, also=local_next):
-            ag.m_pair[local, action] += 1  # nothing but slips yet: not known on this visit
-        return ag.observe(local, action, reward, local_next, done)
-
-    def _only_slips(self, local: int, action: int, also: int | None = None) -> bool:
-        """Whether every outcome seen of (local, action), and `also`, is a source slip."""
-        seen = [int(x) for x in self.successors(local, action)] + ([] if also is None else [int(also)])
-        parent = self.sub.parent
-        return bool(seen) and all(self.is_slip(parent[local], action, parent[x]) for x in seen)
-
-    def grow(self, local: int, potential: float | None) -> None:
-        if potential is not None:
-            self.agent.pinned[local] = True
-            self.agent.terminal_bonus[local] = potential
-            self.agent.value[local] = 0.0
-
-    def demote_goal(self, local: int) -> None:
-        """A goal the source policy walked back from: worth far less than any other."""
-        self.agent.terminal_bonus[local] = self.top - 2.0 / (1.0 - self.agent.config.gamma)
-        head, nxt, pair, _ = self.agent.model.predecessors
-        e = head[local]
-        while e != -1:
-            s, a = divmod(int(pair[e]), self.agent.n_actions)
-            if self.agent.known[s, a]:
-                self.agent._refresh(s, a)
-                self.agent.replan(s)
-            e = nxt[e]
-
-    def successors(self, local: int, action: int) -> np.ndarray:
-        """Local states seen after `action` in `local` (what following the policy leads to)."""
-        m = self.agent.model
-        n = m.n_slots[local, action]
-        return m.succ[local, action, :n][m.count[local, action, :n] > 0]
-
-    def local_policy(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(action, defined, value) per local state, solved on known pairs only.
-
-        States without a known action are valued at the model's lower bound rather than R-MAX's
-        0: the local policy must lead to a goal along what was actually seen, not drift towards
-        what is still unknown (which, left at 0, looks better than any real path here).
-        """
-        ag = self.agent
-        usable = ag.known & ag.allowed
-        rsa = np.where(usable, ag.arrays.rsa, -np.inf)
-        cont = np.where(usable[:, :, None], ag.arrays.cont, 0.0)
-        defined = usable.any(axis=1)
-        order = np.flatnonzero(defined & ~ag.pinned).astype(np.int32)
-        value0 = np.where(ag.pinned, 0.0, planning.lower_bound(rsa, ag.config.gamma))
-        arrays = planning.PlanningArrays(ag.arrays.succ, cont, rsa, order)
-        value, _ = planning.value_iteration(arrays, gamma=ag.config.gamma, value0=value0)
-        policy = planning.q_values(arrays, value, ag.config.gamma).argmax(axis=1)
-        return policy, defined & self._reaches_end(policy), value
-
-    def _reaches_end(self, policy: np.ndarray) -> np.ndarray:
-        """States from which following `policy` on seen outcomes can end the sub-task.
-
-        A state whose only known action bumps into the change (a self-loop) gets a policy of
-        sorts from value iteration; composing it would park the agent there for good.
-        """
-        m = self.agent.model
-        rows = np.arange(m.n_states)
-        succ, seen, done = m.succ[rows, policy], m.count[rows, policy] > 0, m.done[rows, policy]
-        good = self.agent.pinned.copy()
-        while True:
-            grown = good | (seen & (done | good[succ])).any(axis=1)
-            if (grown == good).all():
-                return good & ~self.agent.pinned
-            good = grown
+    def _admit_successors(self) -> None:
+        """Make every next state the model now predicts from the closure part of M'."""
+        model, sub = self.ctx.model, self.sub
+        closure = np.asarray(sub.closure, dtype=np.int64)
+        succ = model.arrays.succ[closure][:, self.actions]
+        live = model.prob[closure][:, self.actions] > 0
+        for t in np.unique(succ[live]).tolist():
+            if sub.to_local(t) is None:
+                if model.visited[t]:
+                    sub.add_state(t, float(self.ctx.potential(np.array([t]))[0]))
+                else:  # new ground: explored as part of the closure
+                    sub.add_state(t)
 
 
-class QLearningExplorer:
-    """Epsilon-greedy tabular Q-learning on the sub-space MDP."""
+def optimistic_pairs(ctx: ExplorerContext, parent: np.ndarray, unknown: np.ndarray) -> np.ndarray:
+    """Untried pairs of `parent` states worth the bound rather than the model's prediction.
+
+    All of them under classic optimism. Under "model" optimism, those whose prediction comes
+    from the source writing them off: next to the change (`ctx.near`), an outcome the source
+    saw end badly (a hole, lava: an end worth less than the bound); and, where the sensor saw
+    the view open up, staying put anywhere in the closure (a wall or furniture that may be
+    gone). Changes are local, as furniture that moved leaves a gap where it stood, so near a
+    change what the source ruled out is worth one look.
+    """
+    if ctx.optimism == "bound":
+        return unknown
+    m = ctx.model
+    p, done, reward = m.src_prob[parent], m.src_done[parent], m.src_reward[parent]
+    near = np.isin(parent, ctx.near) if ctx.near is not None else np.zeros(parent.size, bool)
+    bad = ((p > 0) & done & (reward < ctx.bound)).any(axis=2) & near[:, None]
+    if ctx.opened:
+        stay = np.where(m.src_succ[parent] == parent[:, None, None], p, 0.0).sum(axis=2)
+        bad |= stay >= 0.5
+    return unknown & bad
+
+
+def _empirical(seen, parent, K, known, succ_p, cont, rsa):
+    """Rows of tried pairs as seen in the target only (R-MAX learning T' afresh)."""
+    n = seen.succ.shape[2]
+    width = max(K, n)
+    pad = ((0, 0), (0, 0), (0, width - K))
+    succ_p, cont = np.pad(succ_p, pad), np.pad(cont, pad)
+    total = np.maximum(seen.total[parent], 1)[:, :, None]
+    p = seen.count[parent] / total
+    e_succ = np.zeros_like(succ_p)
+    e_succ[:, :, :n] = seen.succ[parent]
+    e_cont = np.zeros_like(cont)
+    e_cont[:, :, :n] = np.where(seen.done[parent], 0.0, p)
+    e_rsa = seen.reward_sum[parent].sum(axis=2) / total[:, :, 0]
+    k3 = known[:, :, None]
+    return np.where(k3, e_succ, succ_p), np.where(k3, e_cont, cont), np.where(known, e_rsa, rsa)
+
+
+class QLearningExplorer(Explorer):
+    """Epsilon-greedy tabular Q-learning on M', its table started at the target model's Q."""
 
     name = "qlearning"
     learns = True
-    conservative = False  # optimistic initial values: not evidence of a shortcut
 
-    def __init__(self, sub: Subspace, settings: ExplorerSettings, source_policy: np.ndarray, n_actions: int,
-                 bound: float) -> None:
-        self.sub, self.s = sub, settings
-        self.capacity = sub.n_local + settings.spare
-        self.actions = sub.actions
-        self.q = np.full((self.capacity, len(self.actions)), float(bound))  # optimistic start
-        self.tried = np.zeros((self.capacity, len(self.actions)), bool)
-        self.goal_value = np.full(self.capacity, np.nan)
-        for g, phi in zip(sub.local_goals, sub.potentials):
-            self.goal_value[sub.to_local(g)] = phi
-        self.visited = np.zeros(self.capacity, bool)
+    def __init__(self, sub: Subspace, ctx: ExplorerContext) -> None:
+        super().__init__(sub, ctx)
+        self.table: dict[int, np.ndarray] = {}  # parent state -> Q over A'; kept as M' grows
+        self.tried: set[tuple[int, int]] = set()
 
-    def act(self, local: int, rng: np.random.Generator) -> int:
-        if rng.random() < self.s.epsilon:
-            return int(self.actions[rng.integers(len(self.actions))])
-        q = self.q[local]
-        best = np.flatnonzero(q >= q.max() - 1e-12)
-        return int(self.actions[best[rng.integers(best.size)]])
+    def _row(self, s: int) -> np.ndarray:
+        row = self.table.get(s)
+        if row is None:
+            q = self.ctx.model.q(s)
+            hopeful = optimistic_pairs(self.ctx, np.array([s]), np.ones((1, q.size), bool))[0]
+            prior = np.where(hopeful, self.ctx.bound, q)[self.actions]
+            row = self.table[s] = np.where(np.isfinite(prior), prior, self.ctx.bound)
+        return row
 
-    def observe(self, local: int, action: int, reward: float, local_next: int, done: bool) -> bool:
+    def act(self, state: int, rng: np.random.Generator) -> int:
+        if rng.random() < self.ctx.epsilon:
+            return super().act(state, rng)
+        q = self._row(state)
+        top = np.flatnonzero(q >= q.max() - 1e-12)
+        return int(self.actions[top[rng.integers(top.size)]])
+
+    def observe(self, state: int, action: int, reward: float, next_state: int, done: bool) -> None:
         j = int(np.flatnonzero(self.actions == action)[0])
-        g = self.goal_value[local_next]
         if done:
             target = reward
-        elif not np.isnan(g):
-            target = reward + g
-        else:
-            target = reward + self.s.gamma * self.q[local_next].max()
-        self.q[local, j] += self.s.alpha * (target - self.q[local, j])
-        self.visited[local] = True
-        new, self.tried[local, j] = not self.tried[local, j], True
-        return new
+        elif next_state in self.sub:
+            target = reward + self.ctx.gamma * self._row(next_state).max()
+        else:  # a local goal: its potential (Lemma 3.7)
+            target = reward + self.ctx.gamma * float(self.ctx.potential(np.array([next_state]))[0])
+        q = self._row(state)
+        q[j] += self.ctx.alpha * (target - q[j])
+        self.tried.add((state, action))
 
-    def grow(self, local: int, potential: float | None) -> None:
-        if potential is not None:
-            self.goal_value[local] = potential
+    def greedy(self, state: int) -> int | None:
+        if state not in self.table:
+            return None
+        return int(self.actions[self.table[state].argmax()])
 
-    def demote_goal(self, local: int) -> None:
-        top = np.nanmax(self.goal_value) if np.isfinite(self.goal_value).any() else 0.0
-        self.goal_value[local] = top - 2.0 / (1.0 - self.s.gamma)
+    def known(self, state: int, action: int) -> bool:
+        return (state, action) in self.tried
 
-    def local_policy(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        return self.actions[self.q.argmax(axis=1)], self.visited.copy(), self.q.max(axis=1)
-
-    def successors(self, local: int, action: int) -> np.ndarray:
-        return np.zeros(0, np.int64)  # model-free: it cannot say
+    def settled(self) -> bool:
+        """Every closure state it acted in has tried its greedy action."""
+        return all(self.known(s, self.greedy(s)) for s in self.table if s in self.sub)
 
 
-class RandomExplorer:
+class RandomExplorer(Explorer):
     """Random actions from A' until a local goal is reached; nothing is learned."""
 
     name = "random"
-    learns = False
-    conservative = False
-
-    def __init__(self, sub: Subspace, settings: ExplorerSettings, source_policy: np.ndarray, n_actions: int,
-                 bound: float) -> None:
-        self.actions = sub.actions
-
-    def act(self, local: int, rng: np.random.Generator) -> int:
-        return int(self.actions[rng.integers(len(self.actions))])
-
-    capacity = float("inf")  # learns nothing, so any number of new states fits
-
-    def observe(self, *args) -> bool:
-        return False
-
-    def grow(self, local: int, potential: float | None) -> None:
-        pass
-
-    def demote_goal(self, local: int) -> None:
-        pass
-
-    def local_policy(self) -> None:
-        return None
 
 
-class EpsilonGreedyExplorer(RandomExplorer):
+class EpsilonGreedyExplorer(Explorer):
     """The source policy, with a random action from A' with probability epsilon."""
 
     name = "epsilon_greedy"
-    learns = False
 
-    def __init__(self, sub: Subspace, settings: ExplorerSettings, source_policy: np.ndarray, n_actions: int,
-                 bound: float) -> None:
-        super().__init__(sub, settings, source_policy, n_actions, bound)
-        self.sub, self.epsilon, self.source_policy = sub, settings.epsilon, source_policy
-
-    def act(self, local: int, rng: np.random.Generator) -> int:
-        if rng.random() < self.epsilon:
-            return super().act(local, rng)
-        return int(self.source_policy[self.sub.to_parent(local)])
+    def act(self, state: int, rng: np.random.Generator) -> int:
+        if rng.random() < self.ctx.epsilon:
+            return super().act(state, rng)
+        return int(self.ctx.source_policy[state])
 
 
 EXPLORERS = {c.name: c for c in (RMaxExplorer, QLearningExplorer, RandomExplorer, EpsilonGreedyExplorer)}
 
 
-def make_explorer(
-    name: str, sub: Subspace, settings: ExplorerSettings, source_policy: np.ndarray, n_actions: int,
-    bound: float,
-) -> Explorer:
+def make_explorer(name: str, sub: Subspace, ctx: ExplorerContext) -> Explorer:
     """An explorer by name for sub-space `sub`.
 
     Raises:
@@ -319,4 +316,4 @@ def make_explorer(
         cls = EXPLORERS[name]
     except KeyError:
         raise ConfigError(f"unknown explorer {name!r}; explorers: {', '.join(EXPLORERS)}") from None
-    return cls(sub, settings, source_policy, n_actions, bound)
+    return cls(sub, ctx)

@@ -1,9 +1,11 @@
 """Potential functions that order a sub-space's local goals (Lemma 3.7: r' = r + Phi(G)).
 
 A potential maps an array of parent states to numbers, higher meaning "a better place to
-hand back to the source policy". Two ship here: the source value function (what the source
-policy expects to earn from there) and the negative Manhattan distance to the task's current
-goal (the paper's example of a domain heuristic). Any callable of the same shape plugs in;
+hand back to the source policy". Three ship here: the target model's value function (what the
+agent expects to earn from there, given the changes it has seen; `SourceValuePotential` over
+the model's live value array), the source value function (the same, as the source task saw
+it) and the negative Manhattan distance to the task's current goal (the paper's example of a
+domain heuristic). Any callable of the same shape plugs in;
 `make_potential` finds them by name.
 """
 
@@ -57,18 +59,22 @@ class ManhattanPotential:
         return -np.abs(cells - goals).sum(axis=1).astype(np.float64)
 
 
-POTENTIALS = ("source_value", "manhattan")
+POTENTIALS = ("target_value", "source_value", "manhattan")
 
 
 def make_potential(name: str, *, value: np.ndarray | None = None, env=None) -> Potential:
-    """A potential by name ("source_value" or "manhattan").
+    """A potential by name ("target_value", "source_value" or "manhattan").
+
+    "target_value" is the target model's value function, passed as `value`: the array is read
+    live, so goals are ordered by what the agent knows now (any potential is allowed by
+    Lemma 3.7; section 8 plans to exploit the learned models this way).
 
     Raises:
         ConfigError: for an unknown name, or when what the potential needs is missing.
     """
-    if name == "source_value":
+    if name in ("source_value", "target_value"):
         if value is None:
-            raise ConfigError("the source_value potential needs the source value function")
+            raise ConfigError(f"the {name} potential needs a value function")
         return SourceValuePotential(value)
     if name == "manhattan":
         if env is None:

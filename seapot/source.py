@@ -3,9 +3,12 @@
 Section 4 of the paper: while learning the source task the agent records the states reachable
 from every state (for the n-step closure and the frontier of a sub-space) and the history of
 its sensor readings in every state (for change detection); with the source policy, and its
-value, that is all a transfer method may take into the target task. `SourceKnowledge` holds
-these as flat arrays and saves them to a single `.npz` file with a format name and version, so
-a file that is not one fails with a message instead of a shape error deep inside an agent.
+value, that is all a transfer method may take into the target task. Every observed transition
+also keeps its mean reward and whether it ended the episode, so a target-task model can start
+as the source model and notice a transition that now ends or pays differently.
+`SourceKnowledge` holds these as flat arrays and saves them to a single `.npz` file with a
+format name and version, so a file that is not one fails with a message instead of a shape
+error deep inside an agent.
 """
 
 from __future__ import annotations
@@ -22,9 +25,9 @@ from seapot.exceptions import ArtifactError
 from seapot.rmax import RMaxAgent, RMaxConfig, run_episode
 
 FORMAT = "seapot.source-knowledge"
-VERSION = 1
+VERSION = 2  # 2: reach_reward and reach_done, entries keyed by (pair, next state, done)
 _ARRAYS = ("source_policy", "value", "q", "reach_ptr", "reach_next", "reach_count",
-           "sensor_ptr", "sensor_values")
+           "reach_reward", "reach_done", "sensor_ptr", "sensor_values")
 
 
 @dataclass(frozen=True)
@@ -36,9 +39,16 @@ class SourceKnowledge:
             R-MAX's optimism; 0 where no action is known).
         value: float64 (S,) its value in the learned model.
         q: float64 (S, A) Q-values in the learned model (-inf for pairs never tried).
-        reach_ptr: int64 (S * A + 1,) CSR row pointers over pairs p = s * A + a.
-        reach_next: int64 next states observed from each pair, sorted within a pair.
-        reach_count: int64 how often each of those transitions was observed.
+        reach_ptr: int64 (S * A + 1,) CSR row pointers over pairs p = s * A + a; the entries
+            of pair p are [reach_ptr[p], reach_ptr[p + 1]).
+        reach_next, reach_count, reach_reward, reach_done: one entry per observed outcome
+            (pair, next state, done), sorted by pair, then next state, then done (False
+            first). A next state reached both by a transition that ends the episode and by
+            one that does not has two entries, as the two are worth differently.
+            reach_next: int64 the next state.
+            reach_count: int64 how often the outcome was observed.
+            reach_reward: float64 the mean reward observed with it.
+            reach_done: bool the transition ended the episode.
         sensor_ptr: int64 (S + 1,) readings of state s are sensor_values[ptr[s]:ptr[s+1]].
         sensor_values: float64 (N, F) every sensor reading, grouped by state, in time order.
         metadata: env_id, env_kwargs, seed, episodes, gamma, m, r_max (JSON-ready values).
@@ -50,6 +60,8 @@ class SourceKnowledge:
     reach_ptr: np.ndarray
     reach_next: np.ndarray
     reach_count: np.ndarray
+    reach_reward: np.ndarray
+    reach_done: np.ndarray
     sensor_ptr: np.ndarray
     sensor_values: np.ndarray
     metadata: dict[str, Any] = field(default_factory=dict)
@@ -63,14 +75,28 @@ class SourceKnowledge:
         return self.q.shape[1]
 
     def reachable(self, s: int, a: int) -> np.ndarray:
-        """States observed after taking `a` in `s` (T(s, a, s') > 0 as far as seen)."""
-        p = s * self.n_actions + a
-        return self.reach_next[self.reach_ptr[p]:self.reach_ptr[p + 1]]
+        """States observed after taking `a` in `s` (T(s, a, s') > 0 as far as seen).
+
+        One per outcome, aligned with `reach_counts`, `reach_rewards` and `reach_dones`: a
+        state appears twice when reached by an ending and by a non-ending transition.
+        """
+        return self.reach_next[self._row(s, a)]
 
     def reach_counts(self, s: int, a: int) -> np.ndarray:
-        """How often each state of `reachable(s, a)` was observed."""
+        """How often each outcome of `reachable(s, a)` was observed."""
+        return self.reach_count[self._row(s, a)]
+
+    def reach_rewards(self, s: int, a: int) -> np.ndarray:
+        """The mean reward observed with each outcome of `reachable(s, a)`."""
+        return self.reach_reward[self._row(s, a)]
+
+    def reach_dones(self, s: int, a: int) -> np.ndarray:
+        """Whether each outcome of `reachable(s, a)` ended the episode."""
+        return self.reach_done[self._row(s, a)]
+
+    def _row(self, s: int, a: int) -> slice:
         p = s * self.n_actions + a
-        return self.reach_count[self.reach_ptr[p]:self.reach_ptr[p + 1]]
+        return slice(int(self.reach_ptr[p]), int(self.reach_ptr[p + 1]))
 
     def adjacent(self, s: int) -> np.ndarray:
         """States adjacent to `s` under any action (Definition 3.1), sorted."""
@@ -90,23 +116,27 @@ class SourceKnowledge:
     @classmethod
     def from_agent(cls, agent: RMaxAgent, history: SensorHistory,
                    metadata: dict[str, Any]) -> SourceKnowledge:
-        """Collect the knowledge of a trained R-MAX agent and the sensor readings it met."""
+        """Collect the knowledge of a trained R-MAX agent and the sensor readings it met.
+
+        The model's slots are already (s', done) outcomes; each entry's reward is the mean
+        reward_sum / count of its slot.
+        """
         m = agent.model
         s_count, a_count = m.n_states, m.n_actions
         used = m.count > 0
-        pair = np.broadcast_to((np.arange(s_count)[:, None] * a_count
-                                + np.arange(a_count)[None, :])[:, :, None], used.shape)[used]
-        key = pair.astype(np.int64) * s_count + m.succ[used]
-        uniq, inverse = np.unique(key, return_inverse=True)  # sorted by pair, then next state
-        counts = np.bincount(inverse, weights=m.count[used], minlength=uniq.size).astype(np.int64)
-        reach_ptr = np.zeros(s_count * a_count + 1, np.int64)
-        np.cumsum(np.bincount(uniq // s_count, minlength=s_count * a_count), out=reach_ptr[1:])
+        pair = np.broadcast_to(np.arange(s_count * a_count).reshape(s_count, a_count, 1),
+                               used.shape)[used]
+        count = m.count[used]
+        reach_ptr, nxt, weight, reward, done = _outcomes(
+            pair, m.succ[used], m.done[used], count.astype(np.float64),
+            m.reward_sum[used] / count, s_count, a_count)
+        counts = np.rint(weight).astype(np.int64)
         sol = agent.exploit_solution()
         ptr, values = history.ragged()
         meta = {"gamma": agent.config.gamma, "m": agent.config.m,
                 "r_max": agent.config.r_max, **metadata}
-        return cls(sol.policy.astype(np.int64), sol.value, sol.q, reach_ptr, uniq % s_count,
-                   counts, ptr, values, meta)
+        return cls(sol.policy.astype(np.int64), sol.value, sol.q, reach_ptr, nxt, counts,
+                   reward, done, ptr, values, meta)
 
     @classmethod
     def from_model(cls, env: Any, rng: np.random.Generator, *, gamma: float = 0.95,
@@ -116,8 +146,10 @@ class SourceKnowledge:
 
         The source task is solved exactly from the env's true model; reachability is every
         outcome with positive probability from every state an agent can stand in (not wall
-        cells), counted as if each pair had been tried `visits` times; each state gets `readings` sensor readings drawn from the env's sensor model
-        (voxelhome: `true_distance` plus Gaussian `sensor_noise`). Transfer experiments treat
+        cells), counted as if each pair had been tried `visits` times, with the model's reward
+        and done (outcomes with equal next state and done merged, their reward weighted by
+        probability); each state gets `readings` sensor readings drawn from the env's sensor
+        model (voxelhome: `true_distance` plus Gaussian `sensor_noise`). Transfer experiments treat
         source learning as sunk cost (paper section 7); this removes its noise from them.
         """
         from seapot.mdp import TabularMDP, solve
@@ -134,14 +166,11 @@ class SourceKnowledge:
         if hasattr(base, "state_cells") and hasattr(base, "world"):
             cells = base.state_cells(np.arange(S))
             standable = ~base.world.blocked[cells[:, 0], cells[:, 1]]
-        # Merge equal outcomes of a pair (same next state) into one CSR entry.
         pair = np.broadcast_to(np.arange(S * A).reshape(S, A, 1), (S, A, K))
         used = (mdp.prob > 0) & standable[:, None, None]
-        key = pair[used].astype(np.int64) * S + mdp.next_state[used]
-        uniq, inverse = np.unique(key, return_inverse=True)
-        weight = np.bincount(inverse, weights=mdp.prob[used], minlength=uniq.size)
-        ptr = np.zeros(S * A + 1, np.int64)
-        np.cumsum(np.bincount(uniq // S, minlength=S * A), out=ptr[1:])
+        ptr, nxt, weight, reward, done = _outcomes(
+            pair[used], mdp.next_state[used], mdp.done[used], mdp.prob[used], mdp.reward[used],
+            S, A)
         counts = np.maximum(np.rint(weight * visits), 1).astype(np.int64)
         sensor_ptr = np.zeros(S + 1, np.int64)
         np.cumsum(np.where(standable, readings, 0), out=sensor_ptr[1:])
@@ -155,7 +184,7 @@ class SourceKnowledge:
         meta = {"source": "exact model", "gamma": gamma, "visits": visits, "readings": readings,
                 **(metadata or {})}
         value = np.where(standable, sol.value, 0.0)
-        return cls(sol.policy.astype(np.int64), value, sol.q, ptr, uniq % S, counts,
+        return cls(sol.policy.astype(np.int64), value, sol.q, ptr, nxt, counts, reward, done,
                    sensor_ptr, values, meta)
 
     # ---- file -------------------------------------------------------------------------------
@@ -203,7 +232,9 @@ class SourceKnowledge:
             problems.append("policy, value and q shapes disagree")
         elif self.reach_ptr.shape != (s * a + 1,) or self.sensor_ptr.shape != (s + 1,):
             problems.append("pointer arrays do not match the state and action counts")
-        elif (self.reach_ptr[-1] != self.reach_next.size or self.reach_next.size != self.reach_count.size
+        elif (self.reach_ptr[-1] != self.reach_next.size
+              or any(x.shape != self.reach_next.shape
+                     for x in (self.reach_count, self.reach_reward, self.reach_done))
               or self.sensor_ptr[-1] != self.sensor_values.shape[0]):
             problems.append("pointer arrays do not match the data they point into")
         elif np.any(np.diff(self.reach_ptr) < 0) or np.any(np.diff(self.sensor_ptr) < 0):
@@ -223,10 +254,38 @@ def _header(path: str | os.PathLike, data: Any) -> dict[str, Any]:
     if not isinstance(header, dict) or header.get("format") != FORMAT:
         got = header.get("format") if isinstance(header, dict) else header
         raise ArtifactError(f"{path}: format {got!r}, expected {FORMAT!r}")
-    if header.get("version") != VERSION:
+    found = header.get("version")
+    if isinstance(found, int) and not isinstance(found, bool) and 0 < found < VERSION:
+        raise ArtifactError(f"{path}: source-knowledge version {found}, older than the version "
+                            f"{VERSION} this seapot reads (version 2 added the reward and "
+                            "episode end of every transition, which the old file lacks); "
+                            "re-create it with `seapot learn-source` (or "
+                            "`SourceKnowledge.from_model` for an exact source)")
+    if found != VERSION:
         raise ArtifactError(f"{path}: source-knowledge version {header.get('version')!r}; this "
                             f"seapot reads version {VERSION}")
     return header
+
+
+def _outcomes(pair: np.ndarray, nxt: np.ndarray, done: np.ndarray, weight: np.ndarray,
+              reward: np.ndarray, n_states: int, n_actions: int,
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Merge outcomes with equal (pair, next, done) into sorted CSR entries.
+
+    `weight` is a probability or a count and `reward` each outcome's mean reward. Returns
+    (ptr, next, summed weight, weighted mean reward, done). The mean is taken as an offset
+    from the group's first reward, so a group whose rewards are all equal keeps that reward
+    exactly (a plain sum(w * r) / sum(w) can round: (1/3) * -100 / (1/3) is -99.99999999999999).
+    """
+    key = (pair.astype(np.int64) * n_states + nxt) * 2 + done
+    uniq, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+    total = np.bincount(inverse, weights=weight, minlength=uniq.size)
+    ref = reward[first]
+    mean = ref + np.bincount(inverse, weights=weight * (reward - ref[inverse]),
+                             minlength=uniq.size) / total
+    ptr = np.zeros(n_states * n_actions + 1, np.int64)
+    np.cumsum(np.bincount(uniq // (2 * n_states), minlength=n_states * n_actions), out=ptr[1:])
+    return ptr, (uniq // 2) % n_states, total, mean, (uniq % 2).astype(bool)
 
 
 class SensorHistory:

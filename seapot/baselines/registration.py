@@ -5,6 +5,7 @@ from __future__ import annotations
 from seapot.baselines.bpr import BPRAgent, BPRConfig
 from seapot.baselines.dyna_q import DynaQAgent, DynaQConfig
 from seapot.baselines.library import PolicyLibrary, library_around
+from seapot.baselines.model_transfer import ModelTransferAgent, ModelTransferConfig
 from seapot.baselines.ppr import PPRAgent, PPRConfig
 from seapot.baselines.reward_shaping import RewardShapingAgent, RewardShapingConfig
 from seapot.methods import Method, _n_actions, _n_states, register
@@ -27,3 +28,5 @@ register(Method("bpr", "Bayesian policy reuse (BPR-EI)", BPRConfig, _bpr))
 register(Method("dyna-q", "Dyna-Q, no transfer", DynaQConfig,
                 lambda env, source, rng, cfg, bus: DynaQAgent(_n_states(env), _n_actions(env), cfg, rng),
                 uses_source=False))
+register(Method("model_transfer", "model transfer: source model patched, global replanning",
+                ModelTransferConfig, lambda env, source, rng, cfg, bus: ModelTransferAgent(source, cfg)))

@@ -1,0 +1,99 @@
+"""Change detection (paper section 3.1, Algorithm 1's ChangeDetect): where the world changed.
+
+Two signals, each selectable:
+- "bocpd": the paper's. Every visited state's sensor reading goes to a Bayesian online
+  changepoint detector primed with the source task's readings there; a detected changepoint
+  is a change seen at that state (from afar, too: the distance sensor sees a new sofa).
+- "model": the target model's verdict. A transition the source never saw from its pair, or
+  one that now ends the episode or pays differently, is a change where it led.
+  This is what finds a change in an env with no sensor (FrozenLake's new hole).
+
+The monitor also keeps the states where a change was seen (every task slice of the pose).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from seapot.changepoint import DetectorBank, DetectorSettings
+from seapot.experience import TaskSlices
+from seapot.target_model import Verdict
+
+SIGNALS = ("bocpd", "model")
+
+
+class Change(NamedTuple):
+    """A change seen: which signal, at which state, how sure, and whether the view opened up."""
+
+    signal: str
+    state: int
+    probability: float
+    opened: bool = False  # the sensor reads farther than in the source: something was removed
+
+
+class ChangeMonitor:
+    """Owns the change signals and the record of where changes were seen.
+
+    Args:
+        source: the source task's `SourceKnowledge` (sensor readings per state).
+        slices: the task slices (one detector per pose: the sensor cannot tell slices apart).
+        signals: which signals may report a change.
+        settings: the sensor detectors' settings (None: no sensor detection).
+    """
+
+    def __init__(self, source, slices: TaskSlices, signals: tuple[str, ...],
+                 settings: DetectorSettings | None) -> None:
+        self.source, self.slices, self.signals = source, slices, tuple(signals)
+        use_bocpd = "bocpd" in self.signals and settings is not None
+        self.detector = DetectorBank(settings, n_states=source.n_states // slices.k) if use_bocpd else None
+        self.changed: set[int] = set()
+        self.acknowledged: set[tuple[int, int, int, bool]] = set()
+        self.last_probability: dict[int, float] = {}
+
+    def watch(self, state: int, features: np.ndarray) -> bool:
+        """Feed a state's sensor reading to its pose's detector; True if it detects a change."""
+        if self.detector is None or len(features) == 0:
+            return False
+        pose = state // self.slices.k
+        if pose not in self.detector:
+            history = self.source.sensor_history(state)
+            if len(history):
+                self.detector.prime(pose, history[:, 0])
+        reading = self.detector.update(pose, float(features[0]))
+        self.last_probability[int(state)] = float(reading.probability)
+        return bool(reading.detected)
+
+    def check(self, s: int, a: int, s2: int, done: bool, features: np.ndarray,
+              verdict: Verdict) -> Change | None:
+        """The change a transition shows, if any.
+
+        A change that ended the episode (a new hole) is placed where the agent came from: that
+        is where it will next need to act differently.
+        """
+        if self.watch(s2, features):
+            self._mark(s2)
+            return Change("bocpd", int(s2), self.last_probability[int(s2)], self._opened(s2, features))
+        if "model" in self.signals and verdict != Verdict.EXPECTED:
+            key = (int(s), int(a), int(s2), bool(done))
+            if key not in self.acknowledged:  # one alarm per new outcome
+                self.acknowledged.add(key)
+                self._mark(s)
+                self._mark(s2)
+                return Change("model", int(s) if done else int(s2), 1.0)
+        return None
+
+    def _opened(self, state: int, features: np.ndarray) -> bool:
+        """Whether the reading is well above what the source read here (three deviations)."""
+        history = self.source.sensor_history(state)
+        if not len(history):
+            return False
+        return bool(features[0] > history[:, 0].mean() + max(3.0 * history[:, 0].std(), 1e-6))
+
+    def probability(self, state: int) -> float:
+        """The change probability of `state`'s latest sensor reading (0 if never read)."""
+        return float(self.last_probability.get(int(state), 0.0))
+
+    def _mark(self, state: int) -> None:
+        self.changed.update(self.slices.pose_states(int(state)).tolist())

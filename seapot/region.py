@@ -1,0 +1,62 @@
+"""A sub-space's life cycle: extracted where a change was seen, explored, then solved.
+
+A region is one sub-space MDP (`seapot.subspace.Subspace`) with the explorer working in it
+and the signal that started it. Its phase is explicit:
+
+- EXPLORING: the explorer chooses the actions while the agent is in the closure. Meeting a
+  change again inside a solved region returns it here.
+- SOLVED: exploration stopped. For an explorer that learns, that is when no pair untried in
+  the closure could still beat the known detour (its `settled()`); for one that learns
+  nothing (random, epsilon-greedy), and in the paper's variant, it is when a local goal is
+  reached (Algorithm 1, line 11).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import Enum
+
+from seapot.explorers import Explorer
+from seapot.subspace import Subspace
+
+
+class Phase(Enum):
+    EXPLORING = "exploring"
+    SOLVED = "solved"
+
+
+@dataclass
+class Region:
+    """One extracted sub-space, its explorer and where it stands."""
+
+    sub: Subspace
+    explorer: Explorer
+    trigger: str  # the signal that started it: "bocpd", "model" or "active"
+    phase: Phase = Phase.EXPLORING
+    steps: int = 0  # exploration steps in all
+    spell: int = 0  # exploration steps since it was last (re)opened
+    policy: dict[int, int] = field(default_factory=dict)  # the local policy when last solved
+
+    @property
+    def id(self) -> int:
+        return self.sub.id
+
+    @property
+    def exploring(self) -> bool:
+        return self.phase is Phase.EXPLORING
+
+    def reopen(self) -> None:
+        """A change met again inside: explore again, with what was learned kept."""
+        self.phase, self.spell = Phase.EXPLORING, 0
+        self.explorer.refresh()
+
+    def settled(self, first_goal: bool) -> bool:
+        """Whether exploration may stop now that the agent left the closure: at the first
+        local goal (the paper's rule, and for explorers that learn nothing), else by the
+        explorer's own stopping rule."""
+        return first_goal or self.explorer.settled()
+
+    def solve(self) -> dict[int, int]:
+        self.phase = Phase.SOLVED
+        self.policy = self.explorer.local_policy()
+        return self.policy

@@ -1,0 +1,271 @@
+"""One model of the target task: the source model, patched by what the agent sees.
+
+SEAPoT assumes the target is the source except where something changed. So the agent's model
+of the target starts as the source model (the reach counts, rewards and ends the source
+artifact holds) and is patched by each transition observed, in every task slice it stands for
+(`seapot.experience`). Two kinds of contradiction patch it:
+
+- a next state the source never saw from a pair (a blocked doorway: forward stays put): that
+  pair's row becomes what the target showed of it, and keeps learning with every visit;
+- a known next state that now ends the episode or pays differently (a new hole, lava): that is
+  a property of arriving there, so every pair whose row leads there is patched at once. A hole
+  is a hole whichever way you enter it.
+
+Rows nothing contradicts keep the source's outcomes, learned from many visits, so slips never
+make a doorway look like a wall. States the source never acted in (new ground where an
+obstacle was removed, a hole that is gone) have no prior: there each action of A' is valued
+optimistically until tried `m_new` times, as R-MAX values what it does not know.
+
+The model's value is kept current by prioritised sweeping from the patched pairs; it is the
+potential of a sub-space's local goals, and acting greedily in it is the composed policy.
+"""
+
+from __future__ import annotations
+
+from enum import IntEnum
+
+import numpy as np
+
+from seapot import planning
+from seapot.experience import Experience
+
+
+class Verdict(IntEnum):
+    """How an observed transition compares with what the source model says of it."""
+
+    EXPECTED = 0  # an outcome the source saw, ending and paying as it did
+    NEW_SUCCESSOR = 1  # a next state the source never saw from this pair
+    NEW_ARRIVAL = 2  # a known next state that now ends the episode or pays differently
+
+
+class _Edges:
+    """Predecessor lists (per next state, the pairs and slots leading there), growable."""
+
+    def __init__(self, n_states: int, targets: np.ndarray, pairs: np.ndarray, slots: np.ndarray) -> None:
+        n = targets.size
+        cap = max(1024, 2 * n)
+        self.head = np.full(n_states, -1, np.int64)
+        self.nxt = np.full(cap, -1, np.int64)
+        self.pair = np.zeros(cap, np.int64)
+        self.slot = np.zeros(cap, np.int32)
+        order = np.argsort(targets, kind="stable")
+        t = targets[order]
+        same = np.flatnonzero(t[1:] == t[:-1])
+        self.nxt[order[same]] = order[same + 1]
+        first = np.ones(n, bool)
+        first[1:] = t[1:] != t[:-1]
+        self.head[t[first]] = order[first]
+        self.pair[:n], self.slot[:n] = pairs, slots
+        self.n = n
+
+    def add(self, target: int, pair: int, slot: int) -> None:
+        e = self.n
+        if e == self.nxt.size:
+            self.nxt = np.concatenate([self.nxt, np.full(e, -1, np.int64)])
+            self.pair = np.concatenate([self.pair, np.zeros(e, np.int64)])
+            self.slot = np.concatenate([self.slot, np.zeros(e, np.int32)])
+        self.pair[e], self.slot[e] = pair, slot
+        self.nxt[e], self.head[target] = self.head[target], e
+        self.n = e + 1
+
+    def into(self, target: int):
+        """The (pair, slot) edges into `target`."""
+        e = self.head[target]
+        while e >= 0:
+            yield int(self.pair[e]), int(self.slot[e])
+            e = self.nxt[e]
+
+    @property
+    def lists(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        return self.head, self.nxt, self.pair, self.slot
+
+
+class TargetModel:
+    """The source model patched by observation, with its value kept current.
+
+    Args:
+        source: the source task's `SourceKnowledge`.
+        experience: where transitions seen in the target are counted (pooled across slices).
+        gamma: discount.
+        actions: A', the actions tried on new ground (others are not worth trying there).
+        m_new: visits after which a pair of new ground is known.
+        threshold: prioritised sweeping's propagation threshold, as a fraction of the range of
+            the source values (so that it means the same for -1-a-step houses and 0/1 lakes).
+
+    Attributes:
+        arrays: the model in planning layout (succ, cont, rsa).
+        value: its value function.
+        prob: T(s, a, s') per slot, ending outcomes included (for likeliest successors).
+        patched: bool (S, A) pairs whose row is what the target showed.
+        visited: bool (S,) states the source acted in.
+    """
+
+    def __init__(self, source, experience: Experience, *, gamma: float = 0.95,
+                 actions: np.ndarray | None = None, m_new: int = 1, threshold: float = 1e-5) -> None:
+        S, A = source.n_states, source.n_actions
+        self.n_states, self.n_actions, self.gamma = S, A, float(gamma)
+        self.experience, self.m_new = experience, int(m_new)
+        self.new_actions = np.zeros(A, bool)
+        self.new_actions[np.arange(A) if actions is None else np.asarray(actions, dtype=np.int64)] = True
+        lengths = np.diff(source.reach_ptr)
+        K = max(int(lengths.max(initial=0)), 1)
+        pair = np.repeat(np.arange(S * A), lengths)
+        slot = np.arange(pair.size) - np.repeat(source.reach_ptr[:-1], lengths)
+        shape = (S * A, K)
+        succ = np.zeros(shape, np.int32)
+        prob = np.zeros(shape)
+        reward = np.zeros(shape)
+        done = np.zeros(shape, bool)
+        totals = np.repeat(np.add.reduceat(source.reach_count, source.reach_ptr[:-1][lengths > 0]), lengths[lengths > 0])
+        succ[pair, slot] = source.reach_next
+        prob[pair, slot] = source.reach_count / totals
+        reward[pair, slot] = getattr(source, "reach_reward", np.full(pair.size, -1.0))
+        done[pair, slot] = getattr(source, "reach_done", np.zeros(pair.size, bool))
+        self.src_succ, self.src_prob = succ.reshape(S, A, K), prob.reshape(S, A, K)
+        self.src_reward, self.src_done = reward.reshape(S, A, K), done.reshape(S, A, K)
+        tried = (lengths > 0).reshape(S, A)
+        self.visited = tried.any(axis=1)
+        value = np.where(self.visited, np.asarray(source.value, dtype=np.float64), 0.0)
+        # New ground: worth the best the source ever expected, until tried (R-MAX's optimism).
+        self.new_ground_value = float(value[self.visited].max(initial=0.0))
+        rsa = np.where(tried, (self.src_prob * self.src_reward).sum(axis=2), -np.inf)
+        rsa[~self.visited] = np.where(self.new_actions, self.new_ground_value, -np.inf)
+        cont = np.where(self.src_done, 0.0, self.src_prob)
+        self.arrays = planning.PlanningArrays(self.src_succ.copy(), cont, rsa, np.arange(S, dtype=np.int32))
+        self.prob = self.src_prob.copy()
+        self.patched = np.zeros((S, A), bool)
+        self._patched_slots = np.zeros((S, A), np.int32)
+        self.arrive_done = np.full(S, -1, np.int8)  # -1: as the source says
+        self.arrive_delta = np.zeros(S)
+        self.edges = _Edges(S, source.reach_next.astype(np.int64), pair, slot.astype(np.int32))
+        self.value, _ = planning.value_iteration(self.arrays, gamma=self.gamma, value0=value)
+        self.pinned = np.zeros(S, bool)
+        span = float(np.ptp(value[self.visited])) if self.visited.any() else 1.0
+        threshold *= span if span > 0 else 1.0
+        self.sweeper = planning.PrioritizedSweeper(S, self.value, threshold)
+        # Two states' Q-values closer than this are a tie: the source's action is kept.
+        self.tie = 2.0 * self.gamma * threshold / (1.0 - self.gamma)
+
+    # ---- learning ---------------------------------------------------------------------------
+
+    def observe(self, s: int, a: int, r: float, s2: int, done: bool) -> Verdict:
+        """Count a transition, patch what it contradicts, replan; returns its verdict."""
+        states = self.experience.record(s, a, r, s2, done)
+        verdict, k = self.verdict(s, a, r, s2, done)
+        if verdict == Verdict.NEW_SUCCESSOR or self.patched[s, a] or not self.visited[s]:
+            for x in states.tolist():
+                self._patch(x, a)
+        if verdict == Verdict.NEW_ARRIVAL:
+            delta = r - float(self.src_reward[s, a, k])
+            for t in self.experience.slices.copies(s, a, s2)[1].tolist():
+                self._arrive(t, bool(done), delta)
+        if self.sweeper.size:
+            self.sweeper.run(self.arrays, self.value, self.pinned, self.edges.lists, self.gamma)
+        return verdict
+
+    def verdict(self, s: int, a: int, r: float, s2: int, done: bool) -> tuple[Verdict, int]:
+        """The verdict on (s, a) -> (s2, r, done) against the source, and the source slot."""
+        hit = np.flatnonzero((self.src_succ[s, a] == s2) & (self.src_prob[s, a] > 0))
+        if hit.size == 0 or not self.visited[s]:
+            return Verdict.NEW_SUCCESSOR, -1
+        k = int(hit[0])
+        expect_done, expect_r = bool(self.src_done[s, a, k]), float(self.src_reward[s, a, k])
+        if self.arrive_done[s2] >= 0:
+            expect_done, expect_r = bool(self.arrive_done[s2]), expect_r + self.arrive_delta[s2]
+        if done != expect_done or abs(r - expect_r) > 1e-6 * (1.0 + abs(r)):
+            return Verdict.NEW_ARRIVAL, k
+        return Verdict.EXPECTED, k
+
+    def _patch(self, x: int, a: int) -> None:
+        """Make (x, a)'s row what the target showed of it."""
+        seen = self.experience.seen
+        n, total = int(seen.n_slots[x, a]), int(seen.total[x, a])
+        if n > self.arrays.succ.shape[2]:
+            self._widen(n)
+        arr = self.arrays
+        counts = seen.count[x, a, :n]
+        p = counts / total
+        arr.succ[x, a, :n] = seen.succ[x, a, :n]
+        arr.succ[x, a, n:] = 0
+        arr.cont[x, a, :n] = np.where(seen.done[x, a, :n], 0.0, p)
+        arr.cont[x, a, n:] = 0.0
+        arr.rsa[x, a] = seen.reward_sum[x, a, :n].sum() / total
+        if not self.visited[x] and total < self.m_new:  # new ground, not yet known: optimistic
+            arr.rsa[x, a], arr.cont[x, a] = self.new_ground_value, 0.0
+        self.prob[x, a, :n], self.prob[x, a, n:] = p, 0.0
+        pair = x * self.n_actions + a
+        for k in range(self._patched_slots[x, a], n):  # slots only ever grow at the end
+            self.edges.add(int(seen.succ[x, a, k]), pair, k)
+        self._patched_slots[x, a] = n
+        self.patched[x, a] = True
+        self.sweeper.push(x)
+
+    def _arrive(self, t: int, done: bool, delta: float) -> None:
+        """Arriving at `t` now ends (or not) and pays `delta` more: re-read every row into it.
+
+        A state where the source's episodes always ended (a hole that is gone) was never acted
+        in there: its own rows say nothing, so it becomes new ground.
+        """
+        self.arrive_done[t], self.arrive_delta[t] = int(done), delta
+        A = self.n_actions
+        if not done and self.src_done[(self.src_succ == t) & (self.src_prob > 0)].all():
+            self.visited[t] = False
+            unseen = ~self.patched[t]
+            self.arrays.rsa[t, unseen] = np.where(self.new_actions, self.new_ground_value, -np.inf)[unseen]
+            self.arrays.cont[t, unseen] = 0.0
+            self.sweeper.push(t)
+        for pair, _ in list(self.edges.into(t)):
+            x, b = divmod(pair, A)
+            if not self.patched[x, b] and self.visited[x]:
+                self._reread(x, b)
+                self.sweeper.push(x)
+
+    def _reread(self, x: int, b: int) -> None:
+        """(x, b)'s source row with the arrival effects seen since."""
+        succ, p = self.src_succ[x, b], self.src_prob[x, b]
+        set_ = self.arrive_done[succ] >= 0
+        done = np.where(set_, self.arrive_done[succ] == 1, self.src_done[x, b])
+        reward = self.src_reward[x, b] + np.where(set_, self.arrive_delta[succ], 0.0)
+        K = succ.size
+        self.arrays.cont[x, b, :K] = np.where(done, 0.0, p)
+        self.arrays.rsa[x, b] = float((p * reward).sum())
+
+    def _widen(self, k_new: int) -> None:
+        arr = self.arrays
+        pad = ((0, 0), (0, 0), (0, k_new - arr.succ.shape[2]))
+        arr.succ, arr.cont, self.prob = np.pad(arr.succ, pad), np.pad(arr.cont, pad), np.pad(self.prob, pad)
+
+    # ---- acting -----------------------------------------------------------------------------
+
+    def q(self, s: int) -> np.ndarray:
+        arr = self.arrays
+        return planning.q_state(arr.succ, arr.cont, arr.rsa, self.value, s, self.gamma)
+
+    def greedy(self, s: int, prefer: int, rng: np.random.Generator | None = None) -> int:
+        """The greedy action at `s`; `prefer` (the source's action) wins a tie."""
+        q = self.q(s)
+        best = q.max()
+        if q[prefer] >= best - self.tie:
+            return int(prefer)
+        top = np.flatnonzero(q >= best - 1e-9)
+        return int(top[0] if rng is None or top.size == 1 else top[rng.integers(top.size)])
+
+    def greedy_policy(self, prefer: np.ndarray) -> np.ndarray:
+        """The greedy action of every state, the preferred one (the source's) on ties."""
+        q = planning.q_values(self.arrays, self.value, self.gamma)
+        keep = q[np.arange(self.n_states), prefer] >= q.max(axis=1) - self.tie
+        return np.where(keep, prefer, q.argmax(axis=1))
+
+    def likeliest(self, s: int, a: int) -> int:
+        """The likeliest next state of (s, a) in the model (s itself if it has no row)."""
+        row = self.prob[s, a]
+        return int(self.arrays.succ[s, a, int(row.argmax())]) if row.max() > 0 else int(s)
+
+    def known(self, s: int, a: int, m: int = 1) -> bool:
+        """Whether (s, a) was seen at least m times in the target (`m_new` on new ground)."""
+        return self.experience.visits(s, a) >= (m if self.visited[s] else max(m, self.m_new))
+
+    def known_mask(self, states: np.ndarray, m: int = 1) -> np.ndarray:
+        """`known` for every action of `states`, shape (len(states), A)."""
+        need = np.where(self.visited[states], m, max(m, self.m_new))
+        return self.experience.seen.total[states] >= need[:, None]
