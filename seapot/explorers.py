@@ -196,25 +196,31 @@ class RMaxExplorer(Explorer):
 
 
 def optimistic_pairs(ctx: ExplorerContext, parent: np.ndarray, unknown: np.ndarray) -> np.ndarray:
-    """Untried pairs of `parent` states worth the bound rather than the model's prediction.
+    """Pairs of `parent` states worth the bound rather than the model's prediction.
 
-    All of them under classic optimism. Under "model" optimism, those whose prediction comes
-    from the source writing them off: next to the change (`ctx.near`), an outcome the source
-    saw end badly (a hole, lava: an end worth less than the bound); and, where the sensor saw
-    the view open up, staying put anywhere in the closure (a wall or furniture that may be
-    gone). Changes are local, as furniture that moved leaves a gap where it stood, so near a
-    change what the source ruled out is worth one look.
+    Under classic optimism, every untried pair. Under "model" optimism, those whose prediction
+    comes from the source writing them off, until the target has tested it: next to the change
+    (`ctx.near`), a pair that may lead where the source's episodes ended badly (a hole, lava:
+    an end worth less than the bound), until the agent has arrived there once and seen whether
+    it still ends; and, where the sensor saw the view open up, a pair the source saw stay put
+    (a wall or furniture that may be gone), until it stayed put or went somewhere new. A slip
+    tests neither. Changes are local, as furniture that moved leaves a gap where it stood, so
+    near a change what the source ruled out is worth one look.
     """
-    if ctx.optimism == "bound":
-        return unknown
     m = ctx.model
-    p, done, reward = m.src_prob[parent], m.src_done[parent], m.src_reward[parent]
-    near = np.isin(parent, ctx.near) if ctx.near is not None else np.zeros(parent.size, bool)
-    bad = ((p > 0) & done & (reward < ctx.bound)).any(axis=2) & near[:, None]
+    succ, p, done, reward = m.src_succ[parent], m.src_prob[parent], m.src_done[parent], m.src_reward[parent]
+    if ctx.optimism == "bound":
+        hopeful = unknown.copy()
+    else:
+        near = np.isin(parent, ctx.near) if ctx.near is not None else np.zeros(parent.size, bool)
+        untested_end = (p > 0) & done & (reward < ctx.bound) & ~m.arrived[succ]
+        hopeful = untested_end.any(axis=2) & near[:, None]
     if ctx.opened:
-        stay = np.where(m.src_succ[parent] == parent[:, None, None], p, 0.0).sum(axis=2)
-        bad |= stay >= 0.5
-    return unknown & bad
+        stay = np.where(succ == parent[:, None, None], p, 0.0).sum(axis=2) >= 0.5
+        seen = m.experience.seen
+        stayed = ((seen.succ[parent] == parent[:, None, None]) & (seen.count[parent] > 0)).any(axis=2)
+        hopeful |= stay & ~stayed & ~m.patched[parent]
+    return hopeful
 
 
 def _empirical(seen, parent, K, known, succ_p, cont, rsa):

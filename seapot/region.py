@@ -9,6 +9,7 @@ and the signal that started it. Its phase is explicit:
   the closure could still beat the known detour (its `settled()`); for one that learns
   nothing (random, epsilon-greedy), and in the paper's variant, it is when a local goal is
   reached (Algorithm 1, line 11).
+- MERGED: a sub-space extracted over it took its closure in; it is explored no more.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from seapot.subspace import Subspace
 class Phase(Enum):
     EXPLORING = "exploring"
     SOLVED = "solved"
+    MERGED = "merged"  # became part of a larger sub-space extracted over it
 
 
 @dataclass
@@ -47,6 +49,8 @@ class Region:
 
     def reopen(self) -> None:
         """A change met again inside: explore again, with what was learned kept."""
+        if self.phase is Phase.MERGED:
+            return
         self.phase, self.spell = Phase.EXPLORING, 0
         self.explorer.refresh()
 
@@ -55,6 +59,9 @@ class Region:
         local goal (the paper's rule, and for explorers that learn nothing), else by the
         explorer's own stopping rule."""
         return first_goal or self.explorer.settled()
+
+    def retire(self) -> None:
+        self.phase, self.policy = Phase.MERGED, {}
 
     def solve(self) -> dict[int, int]:
         self.phase = Phase.SOLVED

@@ -98,6 +98,7 @@ class TargetModel:
         prob: T(s, a, s') per slot, ending outcomes included (for likeliest successors).
         patched: bool (S, A) pairs whose row is what the target showed.
         visited: bool (S,) states the source acted in.
+        arrived: bool (S,) states the agent has arrived in (so what arriving does is known).
     """
 
     def __init__(self, source, experience: Experience, *, gamma: float = 0.95,
@@ -137,6 +138,7 @@ class TargetModel:
         self._patched_slots = np.zeros((S, A), np.int32)
         self.arrive_done = np.full(S, -1, np.int8)  # -1: as the source says
         self.arrive_delta = np.zeros(S)
+        self.arrived = np.zeros(S, bool)  # the target has shown what arriving there does
         self.edges = _Edges(S, source.reach_next.astype(np.int64), pair, slot.astype(np.int32))
         self.value, _ = planning.value_iteration(self.arrays, gamma=self.gamma, value0=value)
         self.pinned = np.zeros(S, bool)
@@ -151,6 +153,7 @@ class TargetModel:
     def observe(self, s: int, a: int, r: float, s2: int, done: bool) -> Verdict:
         """Count a transition, patch what it contradicts, replan; returns its verdict."""
         states = self.experience.record(s, a, r, s2, done)
+        self.arrived[self.experience.slices.copies(s, a, s2)[1]] = True
         verdict, k = self.verdict(s, a, r, s2, done)
         if verdict == Verdict.NEW_SUCCESSOR or self.patched[s, a] or not self.visited[s]:
             for x in states.tolist():

@@ -35,8 +35,8 @@ from seapot.exceptions import ConfigError
 from seapot.experience import Experience, TaskSlices
 from seapot.explorers import EXPLORERS, ExplorerContext, make_explorer
 from seapot.potentials import POTENTIALS, make_potential
-from seapot.region import Region
-from seapot.subspace import Reachability, closure, extract_subspace
+from seapot.region import Phase, Region
+from seapot.subspace import Reachability, Subspace, closure, extract_subspace, frontier
 from seapot.target_model import TargetModel
 
 _DETECTOR_KEYS = ("run_cap", "confirm", "window", "threshold", "rearm", "prune")
@@ -210,10 +210,12 @@ class SeapotAgent:
         at = change.state
         self.changes_detected += 1
         self.bus.emit(ChangeDetected(self.episode, self.t, at, change.probability, change.signal))
-        holder = next((r for r in reversed(self.regions) if at in r.sub), None)
+        holder = next((r for r in reversed(self.regions) if at in r.sub and r.phase is not Phase.MERGED), None)
         if holder is None:
             self._extract(at, change.signal, opened=change.opened)
-        elif holder.exploring:
+            return
+        holder.explorer.ctx.opened |= change.opened
+        if holder.exploring:
             holder.explorer.refresh()
         else:
             holder.reopen()
@@ -229,6 +231,17 @@ class SeapotAgent:
                                exits=self.exits)
         if state not in sub:
             sub.add_state(state)
+        # Sub-spaces being explored that overlap this one become part of it: two explorers
+        # whose goals lie in each other's closures would hand the agent back and forth.
+        merged = [r for r in self.regions if r.exploring and np.isin(r.sub.parent, sub.parent).any()]
+        if merged:
+            members = np.unique(np.concatenate([sub.closure] + [r.sub.closure for r in merged]))
+            edge = frontier(self.reach, members, self.actions)
+            phi = np.asarray(self.potential(edge), dtype=np.float64) if edge.size else np.zeros(0)
+            order = np.argsort(-phi, kind="stable")
+            sub = Subspace(sub.id, state, cfg.n, members, edge, edge[order], phi[order], sub.actions)
+            for r in merged:
+                r.retire()
         bound = max(float(sub.potentials.max(initial=-np.inf)), float(self.source_value[sub.closure].max()))
         ctx = ExplorerContext(
             self.model, self.source_policy, self.potential,

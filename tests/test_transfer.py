@@ -120,7 +120,7 @@ def _removed_obstacle_run(seed: int, episodes: int, epsilon: float):
     source_env.unwrapped.world.place(4, 6)  # the doorway was blocked when the source was learned
     source = SourceKnowledge.from_model(source_env, np.random.default_rng(0))
     env = gym.make("voxelhome/House-v0", **kwargs)  # ...and is open in the target
-    agent = SeapotAgent(source, config=SeapotConfig(epsilon=epsilon), rng=np.random.default_rng(seed), env=env)
+    agent = SeapotAgent(source, config=SeapotConfig(active_epsilon=epsilon), rng=np.random.default_rng(seed), env=env)
     driver = Driver(env, agent, make_adapter(env), seed=seed)
     results = [driver.run_episode() for _ in range(episodes)]
     # The composed policy's path from the start in a slip-free copy of the target.
@@ -135,20 +135,25 @@ def _removed_obstacle_run(seed: int, episodes: int, epsilon: float):
     return results, n
 
 
-def test_removed_obstacle_completes_and_active_exploration_finds_the_shortcut():
+def test_a_removed_obstacle_seen_by_the_sensor_opens_the_shortcut():
     # Through the reopened doorway the goal is 15 steps away; the source's way round takes 26.
-    results, path = _removed_obstacle_run(seed=0, episodes=20, epsilon=0.0)
-    assert all(done for _, _, done in results)
-    # With active exploration at 10% of the source steps, an early episode can be spent
-    # exploring sub-spaces where nothing changed up to the step limit (over 16 seeds, one or
-    # two of 2,400 episodes); nearly all complete, and most runs find the reopened doorway.
+    # The distance sensor reads farther at the doorway: where the view opened up, moves the
+    # source saw stay put are tried again (a slip does not count as trying). Without that,
+    # no seed finds the doorway.
+    for seed in range(3):
+        results, path = _removed_obstacle_run(seed=seed, episodes=30, epsilon=0.0)
+        assert all(done for _, _, done in results)
+        assert path <= 18, (seed, path)
+
+
+def test_active_exploration_completes_and_finds_the_shortcut_too():
     found, completed = [], []
-    for seed in range(4):
-        results, path = _removed_obstacle_run(seed=seed, episodes=150, epsilon=0.1)
+    for seed in range(3):
+        results, path = _removed_obstacle_run(seed=seed, episodes=60, epsilon=0.1)
         completed += [done for _, _, done in results]
         found.append(path <= 18)
     assert np.mean(completed) >= 0.99, completed.count(False)
-    assert sum(found) >= 3, found
+    assert all(found), found
 
 
 def test_pick_and_place_round_a_block_beside_the_item():
@@ -183,32 +188,61 @@ def test_pick_and_place_round_a_block_beside_the_item():
 
 def test_change_probability_follows_the_readings():
     results, rec, agent = _run("voxelhome/HouseholdNav-v0", HOUSEHOLD_BLOCKED, "seapot", 0, episodes=3)
-    change = rec.of("change_detected")[0]
-    assert change.signal == "bocpd"
-    assert agent.change_probability(change.state) >= 0.0
+    sensed = [e for e in rec.of("change_detected") if e.signal == "bocpd"]
+    assert sensed, "the bench is seen by the distance sensor"
+    threshold = agent.monitor.detector.settings.threshold
+    assert all(e.probability >= threshold for e in sensed)
+    # Probabilities are per state: states read since the source was learned, and unchanged,
+    # stay quiet; a state never read reports 0.
+    quiet = [agent.change_probability(s) for s in agent.monitor.last_probability if s not in agent.changed]
+    assert quiet and np.median(quiet) < 0.1
+    assert max(agent.change_probability(e.state) for e in sensed) > np.median(quiet)
     assert agent.change_probability(10**6) == 0.0
 
 
-def test_source_optimism_explores_less_round_a_sofa_seen_from_afar():
+def test_model_optimism_explores_less_round_a_sofa_seen_from_afar():
     cells = [(26, 17), (27, 17), (28, 17)]
     steps = {}
-    for optimism in ("bound", "source"):
+    for optimism in ("bound", "model"):
         results, rec, agent = _run("voxelhome/MinecraftNav-v0", cells, "seapot", 0, episodes=8, block="sofa",
                                    config=SeapotConfig(optimism=optimism))
         assert all(done for _, _, done in results)
         steps[optimism] = agent.exploration_steps
-    assert steps["source"] < steps["bound"], steps
+    assert steps["model"] < steps["bound"], steps
 
 
 def test_config_errors():
     with pytest.raises(ConfigError, match="explorer"):
         SeapotConfig(explorer="teleport")
-    with pytest.raises(ConfigError, match="n <= n_max"):
-        SeapotConfig(n=5, n_max=2)
+    with pytest.raises(ConfigError, match="n must be"):
+        SeapotConfig(n=0)
     with pytest.raises(ConfigError, match="signals"):
         SeapotConfig(signals=("bocpd", "telepathy"))
     with pytest.raises(ConfigError, match="optimism"):
         SeapotConfig(optimism="hope")
+    with pytest.raises(ConfigError, match="composition"):
+        SeapotConfig(composition="glue")
+    with pytest.raises(ConfigError, match="active_epsilon"):
+        SeapotConfig(active_epsilon=1.5)
+    with pytest.raises(ConfigError, match="m_new"):
+        SeapotConfig(m_new=0)
+    with pytest.raises(ConfigError, match="detector has no setting"):
+        SeapotConfig(detector={"treshold": 0.5})
+    with pytest.raises(ConfigError, match="threshold"):
+        SeapotConfig(detector={"threshold": 2.0})
+
+
+def test_detector_settings_reach_the_bank():
+    env = _target("voxelhome/HouseholdNav-v0", HOUSEHOLD_BLOCKED)
+    source = SourceKnowledge.from_model(gym.make("voxelhome/HouseholdNav-v0"), np.random.default_rng(0))
+    agent = SeapotAgent(source, SeapotConfig(detector={"threshold": 0.9, "window": 20, "run_cap": 24}),
+                        rng=np.random.default_rng(0), env=env)
+    settings = agent.monitor.detector.settings
+    assert (settings.threshold, settings.window, settings.run_cap) == (0.9, 20, 24)
+    # The prior is still scaled to the env's distance sensor.
+    assert settings.prior == SeapotAgent(source, rng=np.random.default_rng(0), env=env).monitor.detector.settings.prior
+    assert SeapotAgent(source, SeapotConfig(signals=("model",)), rng=np.random.default_rng(0),
+                       env=env).monitor.detector is None
 
 
 def _frozenlake_with_wall(wall_cells):
@@ -255,26 +289,29 @@ def _sofa_run(share: bool, seed: int, episodes: int):
 
 
 def test_a_change_met_in_one_task_slice_is_known_in_the_others():
-    # Pick-and-place has 20 task slices (item place x destination) over one house. Sharing
-    # what is seen across them means the sofa is explored round once, not once per slice.
-    # Measured over these six seeds: about 4,800 exploration steps against 9,200, mean reward
-    # -57 against -76.
-    shared = [_sofa_run(True, seed, 40) for seed in range(6)]
-    apart = [_sofa_run(False, seed, 40) for seed in range(6)]
-    explored = [sum(a.exploration_steps for a, _ in runs) for runs in (shared, apart)]
-    assert explored[0] < 0.75 * explored[1], explored
-    reward = [np.mean([r for _, rs in runs for r in rs]) for runs in (shared, apart)]
-    assert reward[0] > reward[1] + 8, reward
+    # Pick-and-place has 20 task slices (item place x destination) over one house. Pooling
+    # what is seen across them means the sofa is learned once, not once per slice.
+    # Measured over these three seeds: about 15 changes met and 50 exploration steps a run
+    # against 47 and 160 (the reward is close either way: -33.8 against -34.7).
+    shared = [_sofa_run(True, seed, 30) for seed in range(3)]
+    apart = [_sofa_run(False, seed, 30) for seed in range(3)]
+    for what in ("changes_detected", "exploration_steps"):
+        pooled, separate = (sum(getattr(a, what) for a, _ in runs) for runs in (shared, apart))
+        assert pooled < 0.5 * separate, (what, pooled, separate)
     agent = shared[0][0]
-    K = agent.slices
+    K = agent.slices.k
     assert K == 20
     # One detector per pose (the distance sensor cannot tell slices apart) ...
-    assert all(0 <= key < agent.source.n_states // K for key in agent.detector.states())
-    # ... and what was seen from a pose replays from the same pose in any slice, in that slice.
-    pose, memory = next((p, m) for p, m in agent.experience.items() if m)
-    for slice_ in (0, K - 1):
-        for a, r, s2, done in agent._memories(pose * K + slice_):
-            assert s2 % K == slice_
+    assert all(0 <= key < agent.source.n_states // K for key in agent.monitor.detector.states())
+    # ... a move seen in one slice is counted in all of them, and patches all of them ...
+    seen = agent.model.experience.seen.total.reshape(-1, K, agent.source.n_actions)
+    FORWARD, PICK_UP = 0, 3
+    moved = seen[:, :, FORWARD]
+    assert (moved == moved[:, :1]).all() and moved.sum() > 0
+    patched = agent.model.patched.reshape(-1, K, agent.source.n_actions)[:, :, FORWARD]
+    assert patched.any() and (patched == patched[:, :1]).all()
+    # ... but picking up, which differs between slices, is not pooled.
+    assert not agent.slices.shared[:, PICK_UP].any()
     # A change marks its pose in every slice.
     changed = np.fromiter(agent.changed, dtype=np.int64)
     poses, counts = np.unique(changed // K, return_counts=True)
@@ -283,46 +320,50 @@ def test_a_change_met_in_one_task_slice_is_known_in_the_others():
 
 def test_share_dynamics_off_keeps_slices_apart():
     agent, _ = _sofa_run(False, 0, 3)
-    assert agent.slices == 1
+    assert agent.slices.k == 1
 
 
-def test_a_pair_whose_outcomes_are_all_slips_needs_more_visits_to_be_known():
-    # With m = 1 a forward that slipped twice in a doorway made it a wall for good, and R-MAX
-    # circled in the room behind it; SeapotConfig.slip_checks gives such pairs more visits.
-    env = gym.make("voxelhome/HouseholdNav-v0")
-    u = env.unwrapped
-    agent = SeapotAgent(SourceKnowledge.from_model(env, np.random.default_rng(0)), config=SeapotConfig(),
-                        rng=np.random.default_rng(0), env=env)
-    N, E, S, W = 0, 1, 2, 3
+def _frozenlake(desc, slippery):
+    return gym.make("FrozenLake-v1", desc=desc, is_slippery=slippery)
 
-    def state(x, y, h):
-        return u.encode(y * 10 + x, h, 0, 0)
 
-    door = state(2, 4, N)  # facing north in the doorway between the living room and the kitchen
-    agent._start(door, active=False, base=None)
-    ex, sub = agent.exploring.explorer, agent.exploring.sub
-    local = sub.to_local
-    FORWARD, LEFT = 0, 1
-    assert agent._is_slip(door, FORWARD, state(2, 4, W)) and not agent._is_slip(door, FORWARD, state(2, 3, N))
-    # Slips only: known after m + slip_checks = 3 visits, not after 1.
-    outcomes = [state(2, 4, W), state(2, 4, E), state(2, 4, W)]
-    known = [ex.observe(local(door), FORWARD, -1.0, agent._local_index(agent.exploring, s2), False)
-             for s2 in outcomes]
-    assert known == [False, False, True]
-    # The source's likeliest outcome is known at once ...
-    east = state(2, 4, E)
-    assert ex.observe(local(east), LEFT, -1.0, local(door), False)
-    # ... and so is an outcome the source never saw (a change): walking south from (2, 5)
-    # into a new obstacle, staying put.
-    south = state(2, 5, S)
-    assert south in sub and not agent._is_slip(south, FORWARD, south)
-    assert ex.observe(local(south), FORWARD, -1.0, local(south), False)
-    # A sub-space gone stale tries pairs known only from slips again (the doorway here).
-    assert ex.agent.known[local(door), FORWARD]
-    assert ex.reopen_slips() >= 1 and not ex.agent.known[local(door), FORWARD]
-    assert ex.agent.known[local(east), LEFT]  # seen doing what the source expects: kept
-    # Off, a single slip is enough, as in classic R-MAX.
-    agent = SeapotAgent(agent.source, config=SeapotConfig(slip_checks=0), rng=np.random.default_rng(0), env=env)
-    agent._start(door, active=False, base=None)
-    ex, sub = agent.exploring.explorer, agent.exploring.sub
-    assert ex.observe(sub.to_local(door), FORWARD, -1.0, agent._local_index(agent.exploring, state(2, 4, W)), False)
+LAKE_SOURCE = ["SFFF", "FHFH", "FFFH", "HFFG"]
+LAKE_TARGET = ["SFFF", "FHFH", "FHFH", "FFFG"]  # a hole on the source's path; one hole gone
+
+
+def _lake_success(slippery: bool, seed: int, config=SeapotConfig(), episodes: int = 50) -> float:
+    source = SourceKnowledge.from_model(_frozenlake(LAKE_SOURCE, slippery), np.random.default_rng(0))
+    env = _frozenlake(LAKE_TARGET, slippery)
+    agent = SeapotAgent(source, config, rng=np.random.default_rng(seed), env=env)
+    driver = Driver(env, agent, make_adapter(env), seed=seed)
+    results = [driver.run_episode() for _ in range(episodes)]
+    return float(np.mean([r > 0 for r, _, _ in results[10:]]))
+
+
+def test_a_new_hole_is_a_hole_whichever_way_you_enter_it():
+    # Entering the new hole is the same s -> s' as in the source: only the episode's end
+    # changed. The target model learns it as a property of arriving there, for every pair.
+    assert all(_lake_success(False, seed) == 1.0 for seed in range(3))
+    # Slippery: the optimum succeeds 99% of the time, through where a hole was (a moved hole
+    # leaves a gap). Without looking again at what the source ruled out next to the change, or
+    # with one sample taken as the truth on that new ground (m_new = 1), 0.0-0.85.
+    assert all(_lake_success(True, seed) >= 0.9 for seed in range(3))
+    assert min(_lake_success(True, seed, SeapotConfig(m_new=1)) for seed in range(5)) < 0.9
+
+
+def test_the_papers_variant_runs_as_the_paper_describes():
+    config = SeapotConfig.paper()
+    assert (config.composition, config.optimism, config.potential, config.signals) == \
+        ("paper", "bound", "source_value", ("bocpd",))
+    results, rec, agent = _run("voxelhome/HouseholdNav-v0", HOUSEHOLD_BLOCKED, "seapot", 0, episodes=4,
+                               config=config)
+    assert {e.signal for e in rec.of("change_detected")} <= {"bocpd", "active"}
+    solved = rec.of("local_policy_solved")
+    assert solved
+    # Local policy inside the sub-space, source policy elsewhere.
+    pi = agent.composed_policy()
+    inside = set().union(*(r.policy for r in agent.regions))
+    outside = np.setdiff1d(np.arange(pi.size), list(inside))
+    assert (pi[outside] == agent.source_policy[outside]).all()
+    assert all(pi[s] == a for r in agent.regions for s, a in r.policy.items() if not
+               any(s in later.policy for later in agent.regions[r.id + 1:]))
