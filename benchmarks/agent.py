@@ -1,23 +1,34 @@
-"""SEAPoT's own costs on the Minecraft-like house: sub-space extraction for n = 1..6, and whole
-episodes per second, with extraction measured against a plain-Python BFS baseline in the same run.
+"""SEAPoT's own costs on the Minecraft-like house (sub-space extraction for n = 1..6, against a
+plain-Python BFS baseline measured in the same run; whole episodes per second), and how any
+method meets the transfer targets on seeded target tasks.
 
-Target (issue 5): extraction under 2 ms at n = 4.
-Run: python benchmarks/agent.py [--repeats R] [--episodes E]
+Targets: extraction under 2 ms at n = 4 (issue 5). Transfer: on a passage blocked on the
+source's way, the first episode succeeds in at least 95% of seeds and the first three
+episodes average within half an optimal episode's cost of the optimum.
+Run: python benchmarks/agent.py [--repeats R] [--episodes E]   (timing, then transfer)
+     python benchmarks/agent.py --transfer [--quick] [--methods seapot,model_transfer] [--seeds N]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import statistics
 import time
 from collections import deque
+from dataclasses import dataclass, field
 
 import gymnasium as gym
 import numpy as np
 
 import voxelhome  # noqa: F401
+from voxelhome.house import House
 from seapot.adapter import make_adapter
+from seapot.baselines.library import return_moments, start_distribution
 from seapot.driver import Driver
+from seapot.mdp import TabularMDP, solve
+from seapot.methods import make_agent
 from seapot.potentials import SourceValuePotential
 from seapot.source import SourceKnowledge
 from seapot.subspace import Reachability, extract_subspace
@@ -52,12 +63,8 @@ def median_us(fn, repeats: int) -> float:
     return statistics.median(times) * 1e6
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=300)
-    parser.add_argument("--episodes", type=int, default=30)
-    args = parser.parse_args()
-
+def timing(repeats: int, episodes: int) -> None:
+    """Extraction against the Python BFS, then SEAPoT's episodes per second with moved sofas."""
     env = gym.make("voxelhome/Minecraft-v0")
     source = SourceKnowledge.from_model(env, np.random.default_rng(0))
     reach = Reachability.from_csr(source.reach_ptr, source.reach_next, source.n_states, source.n_actions)
@@ -67,13 +74,13 @@ def main() -> None:
     free = u.world.free_cells()
     starts = [u.encode(u._cell_index(*free[i]), int(rng.integers(4)), 0, 1) for i in rng.integers(len(free), size=32)]
 
-    print(f"sub-space extraction on Minecraft-v0 ({source.n_states:,} states), median of {args.repeats}")
+    print(f"sub-space extraction on Minecraft-v0 ({source.n_states:,} states), median of {repeats}")
     print(f"{'n':>2} {'|C|':>5} {'|F|':>5} {'seapot us':>10} {'python BFS us':>14} {'ratio':>6}")
     for n in range(1, 7):
-        it = iter(starts * (args.repeats // len(starts) + 1))
-        t_vec = median_us(lambda: extract_subspace(reach, next(it), n, NAV, potential), args.repeats)
-        it2 = iter(starts * (args.repeats // len(starts) + 1))
-        t_py = median_us(lambda: python_closure(reach, next(it2), n), max(args.repeats // 5, 20))
+        it = iter(starts * (repeats // len(starts) + 1))
+        t_vec = median_us(lambda: extract_subspace(reach, next(it), n, NAV, potential), repeats)
+        it2 = iter(starts * (repeats // len(starts) + 1))
+        t_py = median_us(lambda: python_closure(reach, next(it2), n), max(repeats // 5, 20))
         sub = extract_subspace(reach, starts[0], n, NAV, potential)
         print(f"{n:>2} {sub.size:>5} {len(sub.frontier):>5} {t_vec:>10.1f} {t_py:>14.1f} {t_py / t_vec:>6.1f}")
         if n == 4:
@@ -87,15 +94,272 @@ def main() -> None:
     driver = Driver(target, agent, make_adapter(target), seed=3)
     rates, steps = [], 0
     t_all = time.perf_counter()
-    for _ in range(args.episodes):
+    for _ in range(episodes):
         t0 = time.perf_counter()
         _, t, _ = driver.run_episode()
         rates.append(t / (time.perf_counter() - t0))
         steps += t
     elapsed = time.perf_counter() - t_all
-    print(f"\nSEAPoT on Minecraft-v0 with moved sofas: {args.episodes / elapsed:.1f} episodes/s, "
+    print(f"\nSEAPoT on Minecraft-v0 with moved sofas: {episodes / elapsed:.1f} episodes/s, "
           f"{steps / elapsed:,.0f} steps/s overall (median episode {statistics.median(rates):,.0f} steps/s), "
           f"{agent.changes_detected} changes, {agent.exploration_steps} exploration steps")
+
+
+# ---- transfer targets --------------------------------------------------------------------------
+# Each case is a source world and a target made from it; every method is run from the same
+# exact source knowledge, with the same seeds, and scored against the target's exact optimum.
+
+TWO_ROOMS = House(
+    name="two_rooms",
+    description="Two rooms joined by a near and a far doorway; shutting the near one costs 13 steps.",
+    plan=[
+        "#############",
+        "#.....#.....#",
+        "#.....D....1#",
+        "#.....#.....#",
+        "#.....#.....#",
+        "#.....#.....#",
+        "#.....#.....#",
+        "#.....D.....#",
+        "#############",
+    ],
+    landmarks={"1": "goal"},
+)
+FROZEN_SOURCE = ["SFFF", "FHFH", "FFFH", "HFFG"]  # FrozenLake's own 4x4 map
+FROZEN_TARGET = ["SFFF", "FHFH", "FHFH", "FFFG"]  # a hole on the source's way, one filled in
+
+
+@dataclass(frozen=True)
+class Case:
+    """A source task and its target: `target_kwargs` over `kwargs`, then `cells` blocked."""
+
+    title: str
+    env_id: str
+    kwargs: dict = field(default_factory=dict)
+    cells: tuple[tuple[int, int], ...] = ()
+    block: str = "obstacle"
+    target_kwargs: dict = field(default_factory=dict)
+
+    def make(self, target: bool = True):
+        env = gym.make(self.env_id, **{**self.kwargs, **(self.target_kwargs if target else {})})
+        for x, y in self.cells if target else ():
+            env.unwrapped.world.place(x, y, self.block)
+        return env
+
+    def source(self) -> SourceKnowledge:
+        return SourceKnowledge.from_model(self.make(target=False), np.random.default_rng(0))
+
+
+def blocked_cases() -> list[Case]:
+    """Table (a): a passage on the source's way shut, from a fixed start."""
+    house, study = "voxelhome/House-v0", {"kind": "navigate", "goal": "study"}
+    pnp = {"kind": "pick_and_place", "source": "kitchen", "destination": "study"}
+    return [
+        Case("household pick-and-place kitchen -> study from (2, 7, north), doorway (2, 4) shut",
+             house, {"house": "household", "task": pnp, "start": (2, 7, 0)}, ((2, 4),)),
+        Case("household navigate to the study from (2, 7, east), doorway (4, 6) shut",
+             house, {"house": "household", "task": study, "start": (2, 7, 1)}, ((4, 6),)),
+        Case("two rooms, navigate from (2, 2, east), near doorway (6, 2) shut (the far one: +13 steps)",
+             house, {"house": TWO_ROOMS, "task": {"kind": "navigate", "goal": "goal"}, "start": (2, 2, 1)},
+             ((6, 2),)),
+        Case("Minecraft-like house, navigate kitchen (2, 2, east) -> bathroom, doorway (11, 9) shut",
+             house, {"house": "minecraft", "task": {"kind": "navigate", "goal": "bathroom"}, "start": (2, 2, 1)},
+             ((11, 9),)),
+    ]
+
+
+def sofa_case() -> Case:
+    """Table (b): the experiments' household target (claim 3), random starts and tasks."""
+    from seapot.experiments.claims import ENVS, TARGETS
+
+    sofa = TARGETS["household"]
+    return Case("household pick-and-place, " + sofa.description, ENVS["household"].env_id, {}, sofa.cells, sofa.block)
+
+
+def frozenlake_cases() -> list[Case]:
+    """Table (c): a peer env without sensors, deterministic and slippery."""
+    return [Case(f"FrozenLake-v1 4x4, {'slippery' if slip else 'not slippery'}", "FrozenLake-v1",
+                 {"desc": FROZEN_SOURCE, "is_slippery": slip}, target_kwargs={"desc": FROZEN_TARGET})
+            for slip in (False, True)]
+
+
+@dataclass
+class Reference:
+    """The target's true model, start distribution and optimal policy: exact scores."""
+
+    mdp: TabularMDP
+    policy: np.ndarray
+    start: np.ndarray
+    horizon: int
+
+    def value(self, policy: np.ndarray, start: np.ndarray | None = None) -> float:
+        """Expected undiscounted episode return (as the episodes report it) within the limit."""
+        return return_moments(self.mdp, policy, self.start if start is None else start, self.horizon)[0]
+
+    def steps(self, policy: np.ndarray) -> float:
+        """Expected episode length: the same evaluation with a reward of 1 per step."""
+        m = self.mdp
+        ones = TabularMDP(m.next_state, m.prob, np.ones_like(m.reward), m.done)
+        return return_moments(ones, policy, self.start, self.horizon)[0]
+
+
+def reference(case: Case, samples: int = 4096) -> Reference:
+    """As the experiments score a target (`target_reference`): gamma-0.95 optimal policy."""
+    env = case.make()
+    u = env.unwrapped
+    mdp = (TabularMDP.from_transition_table(u.transition_table()) if hasattr(u, "transition_table")
+           else TabularMDP.from_gymnasium_env(env))
+    horizon = getattr(u, "max_steps", None) or env.spec.max_episode_steps
+    return Reference(mdp, solve(mdp).policy, start_distribution(case.make(), samples), int(horizon))
+
+
+@dataclass
+class Run:
+    returns: np.ndarray
+    success: np.ndarray  # the episode ended with a positive reward: the goal, not a hole
+    starts: np.ndarray  # first state of each episode
+    agent: object
+    seconds: float
+
+
+def parse_method(text: str) -> tuple[str, dict]:
+    """`seapot:explorer=qlearning;n=4` -> ("seapot", {"explorer": "qlearning", "n": 4})."""
+    name, _, rest = text.partition(":")
+    params = {}
+    for item in filter(None, rest.split(";")):
+        key, _, value = item.partition("=")
+        try:
+            params[key] = json.loads(value)
+        except ValueError:
+            params[key] = value
+    return name, params
+
+
+def run(case: Case, method: str, seed: int, episodes: int, source: SourceKnowledge) -> Run:
+    """One seeded run of `method` (see `parse_method`) in the case's target."""
+    t0 = time.perf_counter()
+    name, params = parse_method(method)
+    env = case.make()
+    agent = make_agent(name, env, source=source, seed=seed, **params)
+    driver = Driver(env, agent, make_adapter(env), seed=seed)
+    returns, success, starts = [], [], []
+    for _ in range(episodes):
+        starts.append(driver.reset())
+        while not driver.done:
+            last = driver.step()
+        returns.append(driver.total_reward)
+        success.append(last.terminated and last.reward > 0)
+    return Run(np.array(returns), np.array(success), np.array(starts), agent, time.perf_counter() - t0)
+
+
+def _explored(runs: list[Run]) -> str:
+    steps = [getattr(r.agent, "exploration_steps", None) for r in runs]
+    return "-" if any(s is None for s in steps) else f"{np.mean(steps):.0f}"
+
+
+def _yes(ok: bool) -> str:
+    return "yes" if ok else "NO"
+
+
+def blocked_table(methods: list[str], seeds: int) -> None:
+    """(a) First-episode success and the first three episodes against the optimum."""
+    print(f"\n(a) blocked passages: {seeds} seeds, 3 episodes each. Targets: first-episode success >= 0.95; "
+          "mean of the first 3 episodes >= bound = optimum - expected optimal steps / 2")
+    for i, case in enumerate(blocked_cases(), 1):
+        source, ref = case.source(), reference(case, samples=64)
+        opt, steps = ref.value(ref.policy), ref.steps(ref.policy)
+        bound = opt - steps / 2
+        print(f"\n{i}. {case.title}\n   optimum {opt:.1f} ({steps:.1f} steps expected), bound {bound:.1f}; "
+              f"the source policy unadapted: {ref.value(source.source_policy):.1f}")
+        print(f"   {'method':<28}{'1st success':>12}{'first-3 mean':>13}{'succ>=.95':>10}{'in bound':>9}"
+              f"{'explore steps':>14}{'s/run':>7}")
+        for m in methods:
+            runs = [run(case, m, seed, 3, source) for seed in range(seeds)]
+            first = np.mean([r.success[0] for r in runs])
+            mean3 = np.mean([r.returns[:3].mean() for r in runs])
+            print(f"   {m:<28}{first:>12.2f}{mean3:>13.1f}{_yes(first >= 0.95):>10}{_yes(mean3 >= bound):>9}"
+                  f"{_explored(runs):>14}{np.mean([r.seconds for r in runs]):>7.2f}")
+
+
+def sofa_table(methods: list[str], seeds: int, episodes: int) -> None:
+    """(b) Where learning ends: the last episodes and the final policy, exactly."""
+    from seapot.experiments.claims import converged
+    from seapot.experiments.runner import final_policy
+
+    case = sofa_case()
+    source, ref = case.source(), reference(case)
+    opt = ref.value(ref.policy)
+    slices = case.make().unwrapped.task_slices
+    print(f"\n(b) {case.title}: {seeds} seeds x {episodes} episodes, random start and task")
+    print(f"   optimum over the start distribution {opt:.1f} (as the experiments compute it); 'met': "
+          "restricted to the task slices (item place, destination) the run started episodes in")
+    print(f"   {'method':<28}{'last-10':>8}{'conv.':>6}{'success':>8}{'final met':>10}{'opt met':>8}"
+          f"{'final all':>10}{'explore':>8}{'s/run':>7}")
+    for m in methods:
+        runs = [run(case, m, seed, episodes, source) for seed in range(seeds)]
+        last = np.mean([r.returns[-10:].mean() for r in runs])
+        met, fin_met, fin_all = [], [], []
+        for r in runs:
+            start = ref.start * np.isin(np.arange(ref.start.size) % slices, r.starts % slices)
+            start /= start.sum()
+            policy = final_policy(r.agent)
+            met.append(ref.value(ref.policy, start))
+            fin_met.append(ref.value(policy, start) if policy is not None else np.nan)
+            fin_all.append(ref.value(policy) if policy is not None else np.nan)
+        print(f"   {m:<28}{last:>8.1f}{_yes(converged({'mean': last}, opt)):>6}"
+              f"{np.mean([r.success.mean() for r in runs]):>8.2f}{np.mean(fin_met):>10.1f}{np.mean(met):>8.1f}"
+              f"{np.mean(fin_all):>10.1f}{_explored(runs):>8}{np.mean([r.seconds for r in runs]):>7.1f}")
+
+
+def frozenlake_table(methods: list[str], seeds: int, episodes: int) -> None:
+    """(c) Success over episodes 10..end against the optimal policy's exact success rate."""
+    print(f"\n(c) FrozenLake-v1, source map {FROZEN_SOURCE} -> target {FROZEN_TARGET}: {seeds} seeds x "
+          f"{episodes} episodes; optimum = the exact probability that the target's optimal (gamma 0.95) "
+          "policy reaches G within the step limit")
+    for case in frozenlake_cases():
+        source, ref = case.source(), reference(case, samples=16)
+        print(f"\n   {case.title}: optimum success {ref.value(ref.policy):.3f} "
+              f"(the source policy unadapted: {ref.value(source.source_policy):.3f})")
+        print(f"   {'method':<28}{'1st success':>12}{f'success 10-{episodes}':>15}{'s/run':>7}")
+        for m in methods:
+            runs = [run(case, m, seed, episodes, source) for seed in range(seeds)]
+            print(f"   {m:<28}{np.mean([r.success[0] for r in runs]):>12.2f}"
+                  f"{np.mean([r.success[10:].mean() for r in runs]):>15.3f}{np.mean([r.seconds for r in runs]):>7.2f}")
+
+
+def transfer(methods: list[str], seeds: int, sofa_seeds: int, sofa_episodes: int) -> None:
+    """The three tables and how long each took."""
+    sofa_methods = methods + (["seapot:explorer=qlearning"] if "seapot" in methods else [])
+    times = {}
+    for label, fn in (("a", lambda: blocked_table(methods, seeds)),
+                      ("b", lambda: sofa_table(sofa_methods, sofa_seeds, sofa_episodes)),
+                      ("c", lambda: frozenlake_table(methods, 5, 50))):
+        t0 = time.perf_counter()
+        fn()
+        times[label] = time.perf_counter() - t0
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    print(f"\ntiming: (a) {times['a']:.0f} s, (b) {times['b']:.0f} s, (c) {times['c']:.0f} s, "
+          f"{sum(times.values()):.0f} s in all, one process ({cores} cores here); s/run includes "
+          "the agent's construction (SEAPoT's detectors, model transfer's first solve)")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=300)
+    parser.add_argument("--episodes", type=int, default=30)
+    parser.add_argument("--transfer", action="store_true", help="only the transfer targets")
+    parser.add_argument("--quick", action="store_true", help="5 seeds in (a) instead of 30")
+    parser.add_argument("--methods", default="seapot,model_transfer",
+                        help="comma-separated registry names, with parameters as name:key=value;key=value")
+    parser.add_argument("--seeds", type=int, default=None, help="seeds in (a) (default 30, --quick 5)")
+    parser.add_argument("--sofa-seeds", type=int, default=None, help="seeds in (b) (default 5)")
+    parser.add_argument("--sofa-episodes", type=int, default=100)
+    args = parser.parse_args()
+    if not args.transfer:
+        timing(args.repeats, args.episodes)
+    seeds = args.seeds or (5 if args.quick else 30)
+    sofa_seeds = args.sofa_seeds or 5
+    transfer(args.methods.split(","), seeds, sofa_seeds, args.sofa_episodes)
 
 
 if __name__ == "__main__":

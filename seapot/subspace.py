@@ -200,17 +200,6 @@ class Subspace:
                 self.potentials = np.append(self.potentials, potential)[order]
         return self._local[state]
 
-    def reorder(self, potentials: np.ndarray) -> None:
-        """Give the local goals new potentials (same order as `local_goals`) and re-sort."""
-        order = np.argsort(-np.asarray(potentials, dtype=np.float64), kind="stable")
-        self.local_goals = self.local_goals[order]
-        self.potentials = np.asarray(potentials, dtype=np.float64)[order]
-
-    def drop_goal(self, state: int) -> None:
-        """Stop treating `state` as a local goal (the source policy led back from it)."""
-        keep = self.local_goals != int(state)
-        self.local_goals, self.potentials = self.local_goals[keep], self.potentials[keep]
-
     @property
     def size(self) -> int:
         return len(self.closure)
@@ -218,24 +207,6 @@ class Subspace:
     @property
     def n_local(self) -> int:
         return len(self.parent)
-
-
-def leads_back(ml_next: np.ndarray, starts: np.ndarray, closure_states: np.ndarray, horizon: int) -> np.ndarray:
-    """For each start, whether following `ml_next` (the source policy's most likely successor)
-    for up to `horizon` steps re-enters the closure.
-
-    A local goal should be a state "that helps circumvent the change" (Lemma 3.6's proof): a
-    frontier state from which the source policy walks straight back into the changed region
-    hands the agent back to the change, so the agent demotes such goals.
-    """
-    member = np.zeros(ml_next.shape[0], bool)
-    member[closure_states] = True
-    cur = np.asarray(starts, dtype=np.int64).copy()
-    back = np.zeros(cur.shape[0], bool)
-    for _ in range(horizon):
-        cur = ml_next[cur]
-        back |= member[cur]
-    return back
 
 
 def extract_subspace(

@@ -39,10 +39,11 @@ def test_agent_events_reach_the_driver_bus():
 def test_parameter_errors_name_the_accepted_ones():
     with pytest.raises(ConfigError, match="unknown method 'seapott'.*did you mean 'seapot'"):
         parse_params("seapott", {})
-    with pytest.raises(ConfigError, match="no parameter 'epsilom'.*did you mean 'epsilon'"):
-        parse_params("seapot", {"epsilom": 0.1})
+    with pytest.raises(ConfigError, match="no parameter 'active_epsilom'.*did you mean 'active_epsilon'"):
+        parse_params("seapot", {"active_epsilom": 0.1})
     with pytest.raises(ConfigError, match="'n' must be like 3"):
         parse_params("seapot", {"n": "three"})
-    with pytest.raises(ConfigError, match="epsilon must be in"):
-        parse_params("seapot", {"epsilon": 2.0})
-    assert parse_params("seapot", {"n": 4, "epsilon": 0}).epsilon == 0.0
+    with pytest.raises(ConfigError, match="active_epsilon must be in"):
+        parse_params("seapot", {"active_epsilon": 2.0})
+    assert parse_params("seapot", {"n": 4, "active_epsilon": 0}).active_epsilon == 0.0
+    assert parse_params("seapot", {"detector": {"threshold": 0.8}}).detector == {"threshold": 0.8}

@@ -23,7 +23,7 @@ WORDS = ["household", "taxi", "minecraft", "study", "kitchen", "bedroom", "rando
          "malmo/cliff_walking_1.xml", "../", "", "x" * 300, "A..\n.B.", "é", "\x00"]
 KEYS = sorted(set(TOP_KEYS) | set(WORLD_KEYS) | set(BOUND_KEYS) | {
     "goal", "goals", "item", "from", "to", "places", "start", "max_steps", "kind", "add", "remove", "block",
-    "learn_episodes", "episode", "step", "move_item", "note", "method", "seed", "n", "n_max", "epsilon", "explorer",
+    "learn_episodes", "episode", "step", "move_item", "note", "method", "seed", "n", "active_epsilon", "explorer", "composition", "optimism",
     "potential", "signals", "actions", "runs", "episodes", "compare", "compare_episodes", "quick", "cell", "near",
     "within_steps", "after_event", "signal", "change_detected", "legend", "landmarks", "height", "A", "B", "X"})
 

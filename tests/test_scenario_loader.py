@@ -146,10 +146,10 @@ def test_unknown_table_names_the_closest_and_the_allowed(tmp_path):
 
 
 def test_unknown_key_names_the_closest_and_the_allowed(tmp_path):
-    e = _error(BASE + "[agent]\nepsilom = 0.1\n", tmp_path)
-    assert e.key == "agent.epsilom"
-    assert "unknown parameter of method 'seapot' (did you mean 'epsilon'?)" in str(e)
-    assert "allowed here: method, seed, n, n_max, epsilon" in str(e)
+    e = _error(BASE + "[agent]\nactive_epsilom = 0.1\n", tmp_path)
+    assert e.key == "agent.active_epsilom"
+    assert "unknown parameter of method 'seapot' (did you mean 'active_epsilon'?)" in str(e)
+    assert "allowed here: method, seed, n, explorer, composition" in str(e)
     e = _error(BASE.replace("goal = ", "gaol = "), tmp_path)
     assert e.key == "task.gaol" and "unknown key of [task] (did you mean 'goal'?)" in str(e)
 
@@ -165,7 +165,7 @@ def test_unknown_task_key_lists_the_task_keys(tmp_path):
     ("[run]\nepisodes = \"ten\"\n", "run.episodes", 'expected a whole number, got "ten" (a string)'),
     ("[run]\nepisodes = 3.0\n", "run.episodes", "write it without a decimal point"),
     ("[run]\nruns = 0\n", "run.runs", "must be between 1 and 1000, got 0"),
-    ("[agent]\nepsilon = 2.0\n", "agent.epsilon", "epsilon must be in [0, 1], got 2.0"),
+    ("[agent]\nactive_epsilon = 2.0\n", "agent.active_epsilon", "active_epsilon must be in [0, 1], got 2.0"),
     ("[agent]\nn = \"three\"\n", "agent.n", 'expected a value like 3, got "three" (a string)'),
     ("[agent]\nexplorer = \"teleport\"\n", "agent.explorer", "unknown explorer 'teleport'"),
     ("[agent]\npotential = \"manhatan\"\n", "agent.potential", "did you mean 'manhattan'?"),

@@ -93,14 +93,12 @@ def test_lookup_table_and_growth():
     assert sub.to_local(new) == i and new in sub
     g = sub.add_state(5, potential=1e9)
     assert sub.local_goals[0] == 5 and sub.is_goal(5) and 5 not in sub and sub.to_local(5) == g
-    sub.drop_goal(5)
-    assert not sub.is_goal(5)
 
 
 def test_make_potential_errors():
     with pytest.raises(ConfigError, match="unknown potential 'x'"):
         make_potential("x", value=np.zeros(3))
-    with pytest.raises(ConfigError, match="needs the source value"):
+    with pytest.raises(ConfigError, match="needs a value function"):
         make_potential("source_value")
     import gymnasium as gym
 

@@ -310,8 +310,11 @@ def test_a_change_met_in_one_task_slice_is_known_in_the_others():
     assert (moved == moved[:, :1]).all() and moved.sum() > 0
     patched = agent.model.patched.reshape(-1, K, agent.source.n_actions)[:, :, FORWARD]
     assert patched.any() and (patched == patched[:, :1]).all()
-    # ... but picking up, which differs between slices, is not pooled.
-    assert not agent.slices.shared[:, PICK_UP].any()
+    # ... but picking up is pooled only where it is the same in every slice: where no item
+    # can lie (-10 everywhere), not at the places where the item lies in some slices.
+    pick = agent.slices.shared[:, PICK_UP]
+    assert pick.any() and not pick.all()
+    assert agent.slices.shared[:, FORWARD].all()
     # A change marks its pose in every slice.
     changed = np.fromiter(agent.changed, dtype=np.int64)
     poses, counts = np.unique(changed // K, return_counts=True)

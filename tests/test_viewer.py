@@ -181,13 +181,12 @@ def test_default_factory_makes_every_registered_method_and_passes_slider_params(
                    disable_env_checker=True)
     assert {"seapot", "source", "rmax"} <= set(method_names())
     for name in method_names():
-        agent = default_agent_factory(env, name, {"n": 4, "epsilon": 0.05, "seed": 1})
+        agent = default_agent_factory(env, name, {"n": 4, "active_epsilon": 0.05, "seed": 1})
         assert hasattr(agent, "act") and hasattr(agent, "observe")
-    seapot = default_agent_factory(env, "seapot", {"n": 4, "epsilon": 0.05, "seed": 1})
-    assert seapot.config.n == 4 and seapot.config.epsilon == 0.05
-    # The sliders' epsilon is SEAPoT's active exploration, not a baseline's epsilon-greedy
-    # rate: at 0 it would have stopped PPR from exploring at all.
-    ppr = default_agent_factory(env, "ppr", {"n": 4, "epsilon": 0.0, "seed": 1})
+    seapot = default_agent_factory(env, "seapot", {"n": 4, "active_epsilon": 0.05, "seed": 1})
+    assert seapot.config.n == 4 and seapot.config.active_epsilon == 0.05
+    # The sliders' active_epsilon is SEAPoT's; a baseline keeps its own epsilon-greedy rate.
+    ppr = default_agent_factory(env, "ppr", {"n": 4, "active_epsilon": 0.0, "seed": 1})
     assert ppr.config.epsilon == 0.1
     with pytest.raises(ConfigError, match="unknown method"):
         default_agent_factory(env, "nope", {})

@@ -9,7 +9,7 @@ turned into a world edit on the server: the click's ray is walked through the vo
 (`web.raycast`), and the edit reaches every connected browser because the scene is the
 server's, not a client's.
 
-Controls: play / pause / step / reset, speed, scenario, method, n and epsilon; layers; a
+Controls: play / pause / step / reset, speed, scenario, method, n and active_epsilon; layers; a
 readout of episode, step, reward and the last event; plots of reward per episode and of the
 watched state's sensor readings and change probability (the paper's Figure 1).
 
@@ -467,8 +467,8 @@ class ViewerApp:
             g["method"] = gui.add_dropdown("Method", tuple(methods), initial_value=self.method)
             g["n"] = gui.add_slider("SEAPoT n (closure steps)", min=1, max=8, step=1,
                                     initial_value=int(self.params.get("n", 2)))
-            g["epsilon"] = gui.add_slider("SEAPoT epsilon (active exploration)", min=0.0, max=0.5, step=0.01,
-                                          initial_value=float(self.params.get("epsilon", 0.0)))
+            g["active_epsilon"] = gui.add_slider("SEAPoT active exploration (epsilon)", min=0.0, max=0.5, step=0.01,
+                                          initial_value=float(self.params.get("active_epsilon", 0.0)))
             g["apply"] = gui.add_button("Apply and restart")
         with gui.add_folder("Edit"):
             g["click"] = gui.add_dropdown("Click does", ("drop obstacle", "remove block"), initial_value="drop obstacle")
@@ -515,7 +515,7 @@ class ViewerApp:
 
         @g["apply"].on_click
         def _(_) -> None:
-            params = {"n": int(g["n"].value), "epsilon": float(g["epsilon"].value)}
+            params = {"n": int(g["n"].value), "active_epsilon": float(g["active_epsilon"].value)}
             try:
                 scenario = resolve_scenario(self._choices[g["scenario"].value])
             except ConfigError as exc:

@@ -6,15 +6,15 @@ the source policy, and whatever registers there later), so a new method needs no
 Viewer-only agents can be added with `register_method`, or a caller passes its own factory to
 `ViewerApp`.
 
-The viewer's sliders set SEAPoT's `n` (closure steps) and `epsilon` (active exploration). Other
-methods do not get them: R-MAX has no closure size, and the baselines' `epsilon` is their
-epsilon-greedy rate, a different thing (a slider at 0 would have stopped PPR, RS and Dyna-Q
-from exploring at all); they keep their documented defaults, or what a scenario file sets.
+The viewer's sliders set SEAPoT's `n` (closure steps) and `active_epsilon` (active
+exploration); a method without such a parameter does not get it, and keeps its documented
+defaults, or what a scenario file sets.
 Any other parameter goes through as given, so a mistyped one is the registry's clear error.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any, Callable
 
 from seapot import methods as library
@@ -22,8 +22,7 @@ from seapot.exceptions import ConfigError
 
 AgentFactory = Callable[[Any, str, dict], Any]  # (env, method, params) -> Agent
 MethodBuilder = Callable[[Any, dict], Any]  # (env, params) -> Agent
-SLIDER_PARAMS = ("n", "epsilon")  # set by the viewer's sliders
-SLIDER_METHODS = frozenset({"seapot"})  # the methods whose n and epsilon the sliders mean
+SLIDER_PARAMS = ("n", "active_epsilon")  # set by the viewer's sliders (SEAPoT's parameters)
 
 _EXTRA: dict[str, tuple[MethodBuilder, str]] = {}
 
@@ -49,15 +48,15 @@ def method_title(name: str) -> str:
 
 
 def method_params(method: str, params: dict) -> dict:
-    """`params` without `seed`, and without the slider parameters unless `method` is SEAPoT's."""
+    """`params` without `seed`, and without the slider parameters `method` does not have."""
     if method in _EXTRA:
         return {k: v for k, v in params.items() if k != "seed"}
-    library.get_method(method)  # an unknown method is a clear error here
-    return {k: v for k, v in params.items() if k != "seed" and (k not in SLIDER_PARAMS or method in SLIDER_METHODS)}
+    fields = {f.name for f in dataclasses.fields(library.get_method(method).params)}
+    return {k: v for k, v in params.items() if k != "seed" and (k not in SLIDER_PARAMS or k in fields)}
 
 
 def default_agent_factory(env, method: str, params: dict):
-    """Make the agent of `method` for `env` with `params` (n, epsilon, seed, ...).
+    """Make the agent of `method` for `env` with `params` (n, active_epsilon, seed, ...).
 
     Raises:
         ConfigError: an unknown method or parameter, naming the known ones.

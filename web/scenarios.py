@@ -46,7 +46,7 @@ class ViewerScenario:
         env_id: a registered Gymnasium id (voxelhome's).
         env_kwargs: keyword arguments of `gymnasium.make`.
         method: the method to start with.
-        params: the method's parameters (n, epsilon, ...).
+        params: the method's parameters (n, active_epsilon, ...).
         seed: the first reset's seed.
         file: the loaded scenario file (`seapot.scenario.Scenario`), or None for a built-in.
     """
@@ -56,7 +56,7 @@ class ViewerScenario:
     env_id: str = "voxelhome/House-v0"
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     method: str = "seapot"
-    params: dict[str, Any] = field(default_factory=lambda: {"n": 3, "epsilon": 0.0})
+    params: dict[str, Any] = field(default_factory=lambda: {"n": 3, "active_epsilon": 0.0})
     seed: int = 0
     file: Any = None
 
@@ -75,7 +75,7 @@ class ViewerScenario:
         """
         if self.file is not None:
             file_params = dict(self.file.params) if method == self.file.method else {}
-            # The sliders' n and epsilon win for SEAPoT; a baseline keeps what the file gives it.
+            # The sliders' n and active_epsilon win for SEAPoT; a baseline keeps what the file gives it.
             session = self.file.start_run(method, {**file_params, **method_params(method, params)}, bus=bus)
             return RunParts(session.env, session.agent, session.driver, session.schedule)
         env = self.make_env()
@@ -159,7 +159,7 @@ def load_scenario_file(path: str) -> ViewerScenario:
             f"use a built-in scenario instead ({', '.join(BUILTIN)})"
         ) from None
     spec = loader.load_scenario(path)
-    params = {"n": 3, "epsilon": 0.0, **dict(spec.params)}
+    params = {"n": 3, "active_epsilon": 0.0, **dict(spec.params)}
     return ViewerScenario(str(path), spec.title or spec.name, "voxelhome/House-v0", {}, spec.method, params,
                           int(spec.seed), file=spec)
 
