@@ -41,7 +41,7 @@ class TaskSlices:
         """The (state, next state) pairs one observed transition stands for."""
         k = self.k
         if k == 1 or s % k != s2 % k or not self.shared[s // k, a]:
-            return np.array([s]), np.array([s2])
+            return np.array([s], np.int64), np.array([s2], np.int64)
         offsets = np.arange(k)
         return (s // k) * k + offsets, (s2 // k) * k + offsets
 
@@ -91,12 +91,11 @@ class Experience:
         self.slices = slices
         self.seen = TabularModel(slices.n_states, slices.n_actions)
 
-    def record(self, s: int, a: int, r: float, s2: int, done: bool) -> np.ndarray:
-        """Record a transition; returns the states it was recorded at."""
+    def record(self, s: int, a: int, r: float, s2: int, done: bool) -> tuple[np.ndarray, np.ndarray]:
+        """Record a transition; returns the (state, next state) pairs it was recorded at."""
         states, nexts = self.slices.copies(s, a, s2)
-        for x, x2 in zip(states.tolist(), nexts.tolist()):
-            self.seen.update(x, a, r, x2, done)
-        return states
+        self.seen.update_many(states, a, r, nexts, done)
+        return states, nexts
 
     def visits(self, s: int, a: int) -> int:
         return int(self.seen.total[s, a])

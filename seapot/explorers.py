@@ -121,7 +121,12 @@ class RMaxExplorer(Explorer):
         return int(top[rng.integers(top.size)])
 
     def observe(self, state: int, action: int, reward: float, next_state: int, done: bool) -> None:
-        self.refresh()
+        """Re-solve M' if this transition changed it: a pair patched or just known, a new state."""
+        model = self.ctx.model
+        visits = model.experience.visits(state, action)
+        if model.patched[state, action] or visits <= (self.ctx.m if model.visited[state] else model.m_new) \
+                or self.sub.to_local(next_state) is None:
+            self.refresh()
 
     def greedy(self, state: int) -> int | None:
         i = self.sub.to_local(state)
@@ -139,6 +144,12 @@ class RMaxExplorer(Explorer):
         optimism (the difference at the change is what exploring may still gain)."""
         arrays, value0, hopeful = self._build()
         gamma = self.ctx.gamma
+        if self.q.shape[0]:  # warm start from the last solve
+            n = min(self.q.shape[0], value0.size)
+            closure = np.zeros(value0.size, bool)
+            closure[arrays.order] = True
+            last = self.q[:n].max(axis=1)
+            value0[:n] = np.where(closure[:n] & np.isfinite(last), last, value0[:n])
         value, _ = planning.value_iteration(arrays, gamma=gamma, value0=value0)
         self.q = planning.q_values(arrays, value, gamma)
         centre = self.sub.to_local(self.sub.state)

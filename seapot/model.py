@@ -73,6 +73,19 @@ class TabularModel:
             self._add_edge(s2, s * self.n_actions + a, k)
         return int(k)
 
+    def update_many(self, states: np.ndarray, a: int, r: float, nexts: np.ndarray, done: bool) -> None:
+        """Record the same transition at several (state, next state) pairs (task slices) at once.
+
+        Predecessor lists are not kept for these: a model fed this way is a count store.
+        """
+        while True:
+            i = _record_many(self.succ, self.done, self.count, self.reward_sum, self.total,
+                             self.n_slots, states, a, float(r), nexts, bool(done))
+            if i == states.size:
+                return
+            self._widen(self.capacity + 1)  # copy i met a new outcome with no free slot
+            states, nexts = states[i:], nexts[i:]
+
     def visits(self, s: int, a: int) -> int:
         return int(self.total[s, a])
 
@@ -140,3 +153,11 @@ def _record(succ, done, count, reward_sum, total, n_slots, s, a, r, s2, d):
     total[s, a] += 1
     n_slots[s, a] = n + 1
     return n
+
+
+@numba.njit(cache=True)
+def _record_many(succ, done, count, reward_sum, total, n_slots, states, a, r, nexts, d):
+    for i in range(states.shape[0]):
+        if _record(succ, done, count, reward_sum, total, n_slots, states[i], a, r, nexts[i], d) == -1:
+            return i
+    return states.shape[0]

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 from enum import IntEnum
 
+import numba
 import numpy as np
 
 from seapot import planning
@@ -102,7 +103,7 @@ class TargetModel:
     """
 
     def __init__(self, source, experience: Experience, *, gamma: float = 0.95,
-                 actions: np.ndarray | None = None, m_new: int = 1, threshold: float = 1e-5) -> None:
+                 actions: np.ndarray | None = None, m_new: int = 1, threshold: float = 1e-4) -> None:
         S, A = source.n_states, source.n_actions
         self.n_states, self.n_actions, self.gamma = S, A, float(gamma)
         self.experience, self.m_new = experience, int(m_new)
@@ -145,22 +146,24 @@ class TargetModel:
         span = float(np.ptp(value[self.visited])) if self.visited.any() else 1.0
         threshold *= span if span > 0 else 1.0
         self.sweeper = planning.PrioritizedSweeper(S, self.value, threshold)
-        # Two states' Q-values closer than this are a tie: the source's action is kept.
-        self.tie = 2.0 * self.gamma * threshold / (1.0 - self.gamma)
+        # Q-values closer than this are a tie, which the source's action wins where nothing
+        # contradicted it. Small: with gamma = 0.95 a 60-step detour is worth about as much as
+        # bumping into the change forever (both near -1 / (1 - gamma)).
+        self.tie = 0.1 * threshold
 
     # ---- learning ---------------------------------------------------------------------------
 
     def observe(self, s: int, a: int, r: float, s2: int, done: bool) -> Verdict:
         """Count a transition, patch what it contradicts, replan; returns its verdict."""
-        states = self.experience.record(s, a, r, s2, done)
-        self.arrived[self.experience.slices.copies(s, a, s2)[1]] = True
+        states, nexts = self.experience.record(s, a, r, s2, done)
+        self.arrived[nexts] = True
         verdict, k = self.verdict(s, a, r, s2, done)
         if verdict == Verdict.NEW_SUCCESSOR or self.patched[s, a] or not self.visited[s]:
             for x in states.tolist():
                 self._patch(x, a)
-        if verdict == Verdict.NEW_ARRIVAL:
+        elif verdict == Verdict.NEW_ARRIVAL:
             delta = r - float(self.src_reward[s, a, k])
-            for t in self.experience.slices.copies(s, a, s2)[1].tolist():
+            for t in nexts.tolist():
                 self._arrive(t, bool(done), delta)
         if self.sweeper.size:
             self.sweeper.run(self.arrays, self.value, self.pinned, self.edges.lists, self.gamma)
@@ -168,10 +171,9 @@ class TargetModel:
 
     def verdict(self, s: int, a: int, r: float, s2: int, done: bool) -> tuple[Verdict, int]:
         """The verdict on (s, a) -> (s2, r, done) against the source, and the source slot."""
-        hit = np.flatnonzero((self.src_succ[s, a] == s2) & (self.src_prob[s, a] > 0))
-        if hit.size == 0 or not self.visited[s]:
+        k = _slot_of(self.src_succ, self.src_prob, s, a, s2)
+        if k < 0 or not self.visited[s]:
             return Verdict.NEW_SUCCESSOR, -1
-        k = int(hit[0])
         expect_done, expect_r = bool(self.src_done[s, a, k]), float(self.src_reward[s, a, k])
         if self.arrive_done[s2] >= 0:
             expect_done, expect_r = bool(self.arrive_done[s2]), expect_r + self.arrive_delta[s2]
@@ -245,18 +247,21 @@ class TargetModel:
         return planning.q_state(arr.succ, arr.cont, arr.rsa, self.value, s, self.gamma)
 
     def greedy(self, s: int, prefer: int, rng: np.random.Generator | None = None) -> int:
-        """The greedy action at `s`; `prefer` (the source's action) wins a tie."""
-        q = self.q(s)
-        best = q.max()
-        if q[prefer] >= best - self.tie:
-            return int(prefer)
-        top = np.flatnonzero(q >= best - 1e-9)
-        return int(top[0] if rng is None or top.size == 1 else top[rng.integers(top.size)])
+        """The greedy action at `s`; `prefer` (the source's action) wins a tie unless the target
+        contradicted it there."""
+        arr = self.arrays
+        a, n_best = _greedy(arr.succ, arr.cont, arr.rsa, self.value, s, self.gamma, prefer,
+                            self.tie, self.patched[s, prefer])
+        if n_best <= 1 or rng is None:
+            return int(a)
+        top = np.flatnonzero(self.q(s) >= self.q(s).max() - 1e-9)
+        return int(top[rng.integers(top.size)])
 
     def greedy_policy(self, prefer: np.ndarray) -> np.ndarray:
         """The greedy action of every state, the preferred one (the source's) on ties."""
         q = planning.q_values(self.arrays, self.value, self.gamma)
-        keep = q[np.arange(self.n_states), prefer] >= q.max(axis=1) - self.tie
+        rows = np.arange(self.n_states)
+        keep = (q[rows, prefer] >= q.max(axis=1) - self.tie) & ~self.patched[rows, prefer]
         return np.where(keep, prefer, q.argmax(axis=1))
 
     def likeliest(self, s: int, a: int) -> int:
@@ -272,3 +277,28 @@ class TargetModel:
         """`known` for every action of `states`, shape (len(states), A)."""
         need = np.where(self.visited[states], m, max(m, self.m_new))
         return self.experience.seen.total[states] >= need[:, None]
+
+
+@numba.njit(cache=True)
+def _slot_of(succ, prob, s, a, s2):
+    """The slot of (s, a)'s source row holding s2 (-1 if the source never saw it)."""
+    for k in range(succ.shape[2]):
+        if succ[s, a, k] == s2 and prob[s, a, k] > 0:
+            return k
+    return -1
+
+
+@numba.njit(cache=True)
+def _greedy(succ, cont, rsa, value, s, gamma, prefer, tie, prefer_patched):
+    """(action, how many tie for best): `prefer` if within `tie` of the best and not patched."""
+    q = planning.q_state(succ, cont, rsa, value, s, gamma)
+    best = q.max()
+    if q[prefer] >= best - tie and not prefer_patched:
+        return prefer, 1
+    first, n = -1, 0
+    for a in range(q.shape[0]):
+        if q[a] >= best - 1e-9:
+            if first < 0:
+                first = a
+            n += 1
+    return first, n

@@ -168,6 +168,8 @@ class SeapotAgent:
         self.potential = make_potential(config.potential, value=value, env=env)
         self.composition = make_composition(config.composition, self.model, self.source_policy)
         self.regions: list[Region] = []
+        self._open: list[Region] = []
+        self._open_stale = False  # set whenever a region's phase may have changed
         self.current: Region | None = None  # the region whose explorer chose the last action
         self.episode = self.t = 0
         self._mode = "source"
@@ -219,10 +221,22 @@ class SeapotAgent:
             holder.explorer.refresh()
         else:
             holder.reopen()
+            self._open_stale = True
 
     # -- sub-spaces -------------------------------------------------------------------------
     def _exploring_at(self, state: int) -> Region | None:
-        return next((r for r in reversed(self.regions) if r.exploring and state in r.sub), None)
+        for r in reversed(self.regions_open):
+            if state in r.sub:
+                return r
+        return None
+
+    @property
+    def regions_open(self) -> list[Region]:
+        """The regions being explored (a handful at most, so acting looks up only these)."""
+        if self._open_stale:
+            self._open = [r for r in self.regions if r.exploring]
+            self._open_stale = False
+        return self._open
 
     def _extract(self, state: int, trigger: str, opened: bool = False) -> Region:
         """Extract the sub-space MDP at `state` and start exploring it (Algorithm 1, lines 6-7)."""
@@ -242,6 +256,7 @@ class SeapotAgent:
             sub = Subspace(sub.id, state, cfg.n, members, edge, edge[order], phi[order], sub.actions)
             for r in merged:
                 r.retire()
+        self._open_stale = True
         bound = max(float(sub.potentials.max(initial=-np.inf)), float(self.source_value[sub.closure].max()))
         ctx = ExplorerContext(
             self.model, self.source_policy, self.potential,
@@ -270,6 +285,7 @@ class SeapotAgent:
     def _solve(self, region: Region, goal: int) -> None:
         """Exploration is over: the local policy is solved and composed (Algorithm 1, line 8)."""
         policy = region.solve()
+        self._open_stale = True
         if self.bus.active:
             self.bus.emit(LocalPolicySolved(self.episode, self.t, region.id, int(goal), region.spell,
                                             tuple(sorted(policy.items()))))
