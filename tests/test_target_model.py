@@ -1,0 +1,123 @@
+"""The target model: the source model patched by observation, its value kept current."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+
+import voxelhome  # noqa: F401
+from seapot import planning
+from seapot.adapter import make_adapter
+from seapot.driver import Driver
+from seapot.experience import Experience, TaskSlices
+from seapot.source import SourceKnowledge
+from seapot.target_model import TargetModel, Verdict
+from seapot.transfer import SeapotAgent, SeapotConfig
+
+N, E, S, W = 0, 1, 2, 3
+FORWARD, LEFT, RIGHT = 0, 1, 2
+
+
+def _model(env, slices=1, **kwargs):
+    source = SourceKnowledge.from_model(env, np.random.default_rng(0))
+    return source, TargetModel(source, Experience(TaskSlices(source, slices)), **kwargs)
+
+
+def _state(u, x, y, h, p=0, d=0):
+    return u.encode(u._cell_index(x, y), h, p, d)
+
+
+def test_it_starts_as_the_source_model_and_value():
+    env = gym.make("voxelhome/HouseholdNav-v0")
+    source, model = _model(env)
+    visited = model.visited
+    assert np.allclose(model.value[visited], source.value[visited], atol=1e-4)
+    pi = model.greedy_policy(source.source_policy)
+    assert (pi[visited] == source.source_policy[visited]).all()
+
+
+def test_a_new_successor_replaces_the_pair_and_the_value_follows():
+    env = gym.make("voxelhome/HouseholdNav-v0")
+    u = env.unwrapped
+    source, model = _model(env)
+    door = _state(u, 4, 6, E)  # in the doorway between the living room and the study, facing east
+    before = model.value.copy()
+    assert model.observe(door, FORWARD, -1.0, door, False) == Verdict.NEW_SUCCESSOR  # a block
+    assert model.patched[door, FORWARD] and not model.patched[door, LEFT]
+    assert model.likeliest(door, FORWARD) == door
+    # The value where the source walked through the doorway has dropped, upstream too, but
+    # exact planning in the patched model agrees with what sweeping kept.
+    west = _state(u, 2, 6, E)
+    assert model.value[door] < before[door] - 0.5 and model.value[west] < before[west]
+    exact, _ = planning.value_iteration(model.arrays, gamma=model.gamma, value0=model.value)
+    assert np.abs(exact - model.value).max() < 0.5
+    assert model.greedy(door, FORWARD) != FORWARD
+    # A slip is an outcome the source saw: no patch.
+    assert model.observe(_state(u, 3, 6, E), FORWARD, -1.0, _state(u, 3, 6, N), False) == Verdict.EXPECTED
+
+
+def test_a_hole_patches_every_way_in():
+    desc_source, desc_target = ["SFF", "FFF", "FFG"], ["SFF", "FHF", "FFG"]
+    env = gym.make("FrozenLake-v1", desc=desc_source, is_slippery=True)
+    source, model = _model(env)
+    hole = 4
+    into = [(s, a) for s in range(9) for a in range(4) if (model.src_succ[s, a][model.src_prob[s, a] > 0] == hole).any()]
+    assert len(into) > 4
+    s, a = into[0]
+    assert model.observe(s, a, 0.0, hole, True) == Verdict.NEW_ARRIVAL
+    # Every pair that may lead into the hole now ends there, not only the one seen.
+    for s, a in into:
+        k = np.flatnonzero(model.src_succ[s, a] == hole)[0]
+        assert model.arrays.cont[s, a, k] == 0.0
+        assert not model.patched[s, a]  # the rest of each row is still the source's
+    assert model.verdict(*into[-1], 0.0, hole, True)[0] == Verdict.EXPECTED
+    truth = gym.make("FrozenLake-v1", desc=desc_target, is_slippery=True)
+    from seapot.mdp import TabularMDP, solve
+    optimum = solve(TabularMDP.from_gymnasium_env(truth), gamma=model.gamma)
+    live = np.arange(9) != hole  # (the hole's own value is never used: arriving ends)
+    assert np.abs(model.value - optimum.value)[live].max() < 0.005
+
+
+def test_a_hole_that_is_gone_becomes_new_ground():
+    env = gym.make("FrozenLake-v1", desc=["SFF", "FHF", "FFG"], is_slippery=False)
+    source, model = _model(env, m_new=3)
+    hole = 4
+    assert model.visited[hole]  # the source "acted" there: its rows are an absorbing end
+    assert model.observe(1, 1, 0.0, hole, False) == Verdict.NEW_ARRIVAL  # down from (0, 1)
+    assert not model.visited[hole]
+    assert model.value[hole] == model.new_ground_value  # optimistic until tried
+    for _ in range(2):
+        model.observe(hole, 2, 0.0, 5, False)  # right
+        assert model.q(hole)[2] == model.new_ground_value  # not known after 1 or 2 visits
+    model.observe(hole, 2, 0.0, 5, False)
+    assert model.known(hole, 2) and model.q(hole)[2] < model.new_ground_value
+
+
+def test_a_move_seen_in_one_task_slice_patches_the_pose_in_every_slice():
+    env = gym.make("voxelhome/Household-v0")
+    u = env.unwrapped
+    source, model = _model(env, slices=u.task_slices)
+    K = u.task_slices
+    s = _state(u, 4, 6, E, p=1, d=2)
+    model.observe(s, FORWARD, -1.0, s, False)
+    pose = s // K
+    assert model.patched[pose * K:(pose + 1) * K, FORWARD].all()
+    assert model.patched.sum() == K
+
+
+def test_a_contradicted_source_action_does_not_win_a_tie():
+    # With gamma = 0.95 the long way round from a blocked doorway is worth about as much as
+    # bumping into it forever; the source's forward once won such ties, and the agent pushed
+    # against the block until the step limit. Over five seeds every first episode now ends.
+    kw = dict(house="household", task={"kind": "pick_and_place", "source": "kitchen", "destination": "study"},
+              start=(2, 7, 0))
+    source = SourceKnowledge.from_model(gym.make("voxelhome/House-v0", **kw), np.random.default_rng(0))
+    first = []
+    for seed in range(5):
+        env = gym.make("voxelhome/House-v0", **kw)
+        env.unwrapped.world.place(2, 4)
+        agent = SeapotAgent(source, SeapotConfig(), rng=np.random.default_rng(seed), env=env)
+        driver = Driver(env, agent, make_adapter(env), seed=seed)
+        first.append(driver.run_episode())
+    assert all(done for _, _, done in first), first
+    assert np.mean([r for r, _, _ in first]) > -100, first  # the optimum is -58.4
