@@ -146,9 +146,9 @@ class TargetModel:
         span = float(np.ptp(value[self.visited])) if self.visited.any() else 1.0
         threshold *= span if span > 0 else 1.0
         self.sweeper = planning.PrioritizedSweeper(S, self.value, threshold)
-        # Q-values closer than this are a tie, which the source's action wins where nothing
-        # contradicted it. Small: with gamma = 0.95 a 60-step detour is worth about as much as
-        # bumping into the change forever (both near -1 / (1 - gamma)).
+        # Q-values closer than this are a tie, which the source's action wins. Small: with
+        # gamma = 0.95 a 60-step detour is worth about as much as bumping into the change
+        # forever (both near -1 / (1 - gamma)), 0.04 apart in the household.
         self.tie = 0.1 * threshold
 
     # ---- learning ---------------------------------------------------------------------------
@@ -247,11 +247,9 @@ class TargetModel:
         return planning.q_state(arr.succ, arr.cont, arr.rsa, self.value, s, self.gamma)
 
     def greedy(self, s: int, prefer: int, rng: np.random.Generator | None = None) -> int:
-        """The greedy action at `s`; `prefer` (the source's action) wins a tie unless the target
-        contradicted it there."""
+        """The greedy action at `s`; `prefer` (the source's action) wins a tie."""
         arr = self.arrays
-        a, n_best = _greedy(arr.succ, arr.cont, arr.rsa, self.value, s, self.gamma, prefer,
-                            self.tie, self.patched[s, prefer])
+        a, n_best = _greedy(arr.succ, arr.cont, arr.rsa, self.value, s, self.gamma, prefer, self.tie)
         if n_best <= 1 or rng is None:
             return int(a)
         top = np.flatnonzero(self.q(s) >= self.q(s).max() - 1e-9)
@@ -260,8 +258,7 @@ class TargetModel:
     def greedy_policy(self, prefer: np.ndarray) -> np.ndarray:
         """The greedy action of every state, the preferred one (the source's) on ties."""
         q = planning.q_values(self.arrays, self.value, self.gamma)
-        rows = np.arange(self.n_states)
-        keep = (q[rows, prefer] >= q.max(axis=1) - self.tie) & ~self.patched[rows, prefer]
+        keep = q[np.arange(self.n_states), prefer] >= q.max(axis=1) - self.tie
         return np.where(keep, prefer, q.argmax(axis=1))
 
     def likeliest(self, s: int, a: int) -> int:
@@ -289,11 +286,11 @@ def _slot_of(succ, prob, s, a, s2):
 
 
 @numba.njit(cache=True)
-def _greedy(succ, cont, rsa, value, s, gamma, prefer, tie, prefer_patched):
-    """(action, how many tie for best): `prefer` if within `tie` of the best and not patched."""
+def _greedy(succ, cont, rsa, value, s, gamma, prefer, tie):
+    """(action, how many tie for best): `prefer` if within `tie` of the best."""
     q = planning.q_state(succ, cont, rsa, value, s, gamma)
     best = q.max()
-    if q[prefer] >= best - tie and not prefer_patched:
+    if q[prefer] >= best - tie:
         return prefer, 1
     first, n = -1, 0
     for a in range(q.shape[0]):

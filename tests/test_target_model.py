@@ -105,10 +105,10 @@ def test_a_move_seen_in_one_task_slice_patches_the_pose_in_every_slice():
     assert model.patched.sum() == K
 
 
-def test_a_contradicted_source_action_does_not_win_a_tie():
+def test_ties_are_tight_enough_to_leave_a_blocked_doorway():
     # With gamma = 0.95 the long way round from a blocked doorway is worth about as much as
-    # bumping into it forever; the source's forward once won such ties, and the agent pushed
-    # against the block until the step limit. Over five seeds every first episode now ends.
+    # bumping into it forever (0.04 apart). When a tie was 0.76 wide the source's forward won
+    # it, and the agent pushed against the block until the step limit.
     kw = dict(house="household", task={"kind": "pick_and_place", "source": "kitchen", "destination": "study"},
               start=(2, 7, 0))
     source = SourceKnowledge.from_model(gym.make("voxelhome/House-v0", **kw), np.random.default_rng(0))
