@@ -1,14 +1,12 @@
 """Change detection for SEAPoT: has the target world stopped looking like the source?
 
 Paper section 3.1: the agent watches each state's sensor readings over time and looks for
-changepoints. Two independent signals live here, so each can be tested and switched:
-
-- Sensor statistics. `BOCPD` is an online Bayesian changepoint detector (Adams and MacKay)
-  for one stream; `DetectorBank` runs one per state in shared arrays, primed from the
-  source task's readings; `ProductPartition` is the exact offline analysis of a whole
-  series (Barry and Hartigan's product partitions, Fearnhead's recursions).
-- The model. `ImpossibleTransitionSignal` flags an observed transition that the source
-  task's `SuccessorTable` rules out.
+changepoints. `BOCPD` is an online Bayesian changepoint detector (Adams and MacKay) for one
+stream; `DetectorBank` runs one per state in shared arrays, primed from the source task's
+readings; `ProductPartition` is the exact offline analysis of a whole series (Barry and
+Hartigan's product partitions, Fearnhead's recursions). The agent's other signal, a
+transition its target model did not expect, is the model's own verdict
+(`seapot.target_model.Verdict`); `seapot.change` joins the two.
 
 Defaults suit voxelhome's distance sensor; docs/changepoint.md explains the change
 probability reported and every default, with its units.
@@ -26,7 +24,6 @@ from seapot.changepoint.defaults import (
 )
 from seapot.changepoint.hazard import ConstantHazard, Hazard
 from seapot.changepoint.metrics import hausdorff, precision_recall
-from seapot.changepoint.model_signal import ImpossibleTransitionSignal, SuccessorTable, Verdict
 from seapot.changepoint.offline import ProductPartition
 from seapot.changepoint.prior import NormalGammaPrior
 
@@ -41,11 +38,8 @@ __all__ = [
     "DetectorBank",
     "DetectorSettings",
     "Hazard",
-    "ImpossibleTransitionSignal",
     "NormalGammaPrior",
     "ProductPartition",
-    "SuccessorTable",
-    "Verdict",
     "distance_sensor_prior",
     "hausdorff",
     "precision_recall",
