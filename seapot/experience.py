@@ -97,5 +97,10 @@ class Experience:
         self.seen.update_many(states, a, r, nexts, done)
         return states, nexts
 
+    def forget(self, s: int, a: int, s2: int) -> None:
+        """Forget what was seen of (s, a), in every slice the transition (s, a, s2) stands for."""
+        for x in self.slices.copies(s, a, s2)[0].tolist():
+            self.seen.forget(x, a)
+
     def visits(self, s: int, a: int) -> int:
         return int(self.seen.total[s, a])

@@ -86,6 +86,13 @@ class TabularModel:
             self._widen(self.capacity + 1)  # copy i met a new outcome with no free slot
             states, nexts = states[i:], nexts[i:]
 
+    def forget(self, s: int, a: int) -> None:
+        """Drop every count of (s, a) (what was seen of it no longer holds)."""
+        self.count[s, a] = 0
+        self.reward_sum[s, a] = 0.0
+        self.total[s, a] = 0
+        self.n_slots[s, a] = 0
+
     def visits(self, s: int, a: int) -> int:
         return int(self.total[s, a])
 

@@ -6,7 +6,7 @@ artifact holds) and is patched by each transition observed, in every task slice 
 (`seapot.experience`). Two kinds of contradiction patch it:
 
 - a next state the source never saw from a pair (a blocked doorway: forward stays put): that
-  pair's row becomes what the target showed of it, and keeps learning with every visit;
+  pair's row becomes what the target showed of it since, and keeps learning with every visit;
 - a known next state that now ends the episode or pays differently (a new hole, lava): that is
   a property of arriving there, so every pair whose row leads there is patched at once. A hole
   is a hole whichever way you enter it.
@@ -155,9 +155,13 @@ class TargetModel:
 
     def observe(self, s: int, a: int, r: float, s2: int, done: bool) -> Verdict:
         """Count a transition, patch what it contradicts, replan; returns its verdict."""
+        verdict, k = self.verdict(s, a, r, s2, done)
+        if verdict == Verdict.NEW_SUCCESSOR and not self.patched[s, a] and self.visited[s]:
+            # The pair's first contradiction: what was seen of it before the change is stale
+            # (a doorway walked through before the block was put there).
+            self.experience.forget(s, a, s2)
         states, nexts = self.experience.record(s, a, r, s2, done)
         self.arrived[nexts] = True
-        verdict, k = self.verdict(s, a, r, s2, done)
         if verdict == Verdict.NEW_SUCCESSOR or self.patched[s, a] or not self.visited[s]:
             for x in states.tolist():
                 self._patch(x, a)

@@ -121,3 +121,35 @@ def test_ties_are_tight_enough_to_leave_a_blocked_doorway():
         first.append(driver.run_episode())
     assert all(done for _, _, done in first), first
     assert np.mean([r for r, _, _ in first]) > -100, first  # the optimum is -58.4
+
+
+def test_what_was_seen_of_a_pair_before_it_changed_is_forgotten():
+    env = gym.make("voxelhome/HouseholdNav-v0")
+    u = env.unwrapped
+    source, model = _model(env)
+    door, through = _state(u, 4, 6, E), _state(u, 5, 6, E)
+    model.observe(door, FORWARD, -1.0, through, False)  # walked through before the block
+    model.observe(door, FORWARD, -1.0, door, False)  # then blocked
+    assert model.prob[door, FORWARD].max() == 1.0 and model.likeliest(door, FORWARD) == door
+    assert model.experience.visits(door, FORWARD) == 1
+    model.observe(door, FORWARD, -1.0, _state(u, 4, 6, N), False)  # a slip, after the change: kept
+    assert model.experience.visits(door, FORWARD) == 2
+
+
+def test_a_doorway_walked_through_and_then_blocked_costs_one_detour():
+    # Found in the viewer: a block dropped on a doorway the agent had used. Its patched row
+    # still held the earlier walk through, so the agent pushed against the block about 50
+    # times (a 1-in-k chance of passing looked better than the long way round): -138 to -188
+    # in the next episode. The optimum is -58.4.
+    kw = dict(house="household", task={"kind": "pick_and_place", "source": "kitchen", "destination": "study"},
+              start=(2, 7, 0))
+    source = SourceKnowledge.from_model(gym.make("voxelhome/House-v0", **kw), np.random.default_rng(0))
+    after = []
+    for seed in range(4):
+        env = gym.make("voxelhome/House-v0", **kw)
+        agent = SeapotAgent(source, SeapotConfig(), rng=np.random.default_rng(seed), env=env)
+        driver = Driver(env, agent, make_adapter(env), seed=seed)
+        driver.run_episode()
+        env.unwrapped.world.place(2, 4)
+        after.append(driver.run_episode()[0])
+    assert max(after) > -100 and np.mean(after) > -100, after
