@@ -331,3 +331,12 @@ def test_run_reports_a_bad_file_in_one_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert err == [f"seapot run: error: {bad}: target.add[0]: cell (12, 3) is outside the house 'household' "
                    "(x 0..9, y 0..9)"]
+
+
+def test_the_change_detectors_settings_come_from_the_agent_table(tmp_path):
+    spec = _load(BASE + "[agent]\ndetector = { threshold = 0.8, window = 20, run_cap = 24 }\n", tmp_path)
+    session = spec.start_run(spec.method, dict(spec.params))
+    settings = session.agent.monitor.detector.settings
+    assert (settings.threshold, settings.window, settings.run_cap) == (0.8, 20, 24)
+    e = _error(BASE + "[agent]\ndetector = { treshold = 0.8 }\n", tmp_path)
+    assert e.key == "agent.detector" and "detector has no setting ['treshold']" in str(e), str(e)
