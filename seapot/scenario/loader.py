@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from seapot.change import SIGNALS
 from seapot.scenario.reader import apply_override, parse_toml, read_text
 from seapot.scenario.schema import (
     MISSING,
@@ -53,7 +54,6 @@ TASK_KEYS = {"navigate": ("kind", "goal", "goals", "start", "max_steps"),
 RUN_KEYS = ("runs", "episodes", "compare", "compare_episodes", "quick")
 QUICK_KEYS = ("runs", "episodes", "compare_episodes")
 CHANGE_KEYS = ("cell", "near", "within_steps", "after_event", "signal")
-SIGNALS = ("bocpd", "model", "stuck")
 BOUND_KEYS = tuple(f"{m}_{op}" for m in METRICS for op in ("at_least", "at_most"))
 FLAGS = ("local_goals_in_frontier", "exploration_in_subspace")
 MAX_SIDE = 128  # cells per side of a drawn plan

@@ -131,7 +131,7 @@ class ChangeCheck:
     within_steps: int
     near: int = 0
     after_event: int | None = None
-    signal: str | None = None  # "bocpd", "model", "stuck"; None: any but "active"
+    signal: str | None = None  # "bocpd" or "model"; None: any but "active"
 
 
 @dataclass(frozen=True)
