@@ -25,11 +25,10 @@ import numpy as np
 
 import voxelhome  # noqa: F401
 from voxelhome.house import House
-from seapot.adapter import make_adapter
 from seapot.baselines.library import return_moments, start_distribution
 from seapot.driver import Driver
 from seapot.mdp import TabularMDP, solve
-from seapot.methods import make_agent
+from seapot.registry import make_agent
 from seapot.potentials import SourceValuePotential
 from seapot.source import SourceKnowledge
 from seapot.subspace import Reachability, extract_subspace
@@ -92,7 +91,7 @@ def timing(repeats: int, episodes: int) -> None:
     for x, y in [(29, 16), (29, 17), (29, 18), (16, 9), (17, 9)]:
         target.unwrapped.world.place(x, y, "sofa")
     agent = SeapotAgent(source, config=SeapotConfig(), rng=np.random.default_rng(1), env=target)
-    driver = Driver(target, agent, make_adapter(target), seed=3)
+    driver = Driver(target, agent, seed=3)
     rates, steps = [], 0
     t_all = time.perf_counter()
     for _ in range(episodes):
@@ -250,7 +249,7 @@ def run(case: Case, method: str, seed: int, episodes: int, source: SourceKnowled
     name, params = parse_method(method)
     env = case.make()
     agent = make_agent(name, env, source=source, seed=seed, **params)
-    driver = Driver(env, agent, make_adapter(env), seed=seed)
+    driver = Driver(env, agent, seed=seed)
     returns, success, starts = [], [], []
     for _ in range(episodes):
         starts.append(driver.reset())

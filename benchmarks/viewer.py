@@ -155,7 +155,7 @@ def bench_browser(repeats: int, method: str | None, speed: float) -> None:
     print("headless Chromium, household, software WebGL (in-page, pointerup to first frame showing it):")
     print(f"  click -> obstacle drawn       {statistics.median(drops):8.1f} ms  (median of {len(drops)})")
     if seapot is None:
-        print("  click -> closure highlight    skipped: no SEAPoT method registered (web.methods / seapot.methods)")
+        print("  click -> closure highlight    skipped: no SEAPoT method registered (seapot.registry)")
     else:
         ok = [h for h in highlights if h >= 0]
         if len(ok) < len(highlights):

@@ -101,3 +101,15 @@ def make_adapter(env: Any, info: dict[str, Any] | None = None) -> StateAdapter:
         f"cannot find a discrete state in {env.spec.id if env.spec else env}: it needs either "
         "`env.unwrapped.n_states` with info['state'], or a Discrete observation space"
     )
+
+
+def n_states(env: Any) -> int:
+    """The env's state count: `env.unwrapped.n_states` (voxelhome), else a Discrete observation space's n."""
+    base = env.unwrapped
+    if hasattr(base, "n_states"):
+        return int(base.n_states)
+    return int(env.observation_space.n)
+
+
+def n_actions(env: Any) -> int:
+    return int(env.action_space.n)

@@ -54,12 +54,18 @@ class Driver:
     Args:
         env: a Gymnasium environment (voxelhome or any discrete one).
         agent: anything with the `Agent` methods.
-        adapter: gives `state(obs, info)` and `features(obs, info)` (see `seapot.adapter`).
+        adapter: gives `state(obs, info)` and `features(obs, info)` (default:
+            `seapot.adapter.make_adapter(env)`).
         bus: where events go (a fresh one if None).
         seed: the seed of the first reset; later resets continue the env's generator.
     """
 
-    def __init__(self, env, agent: Agent, adapter, bus: EventBus | None = None, seed: int | None = None) -> None:
+    def __init__(self, env, agent: Agent, adapter=None, bus: EventBus | None = None,
+                 seed: int | None = None) -> None:
+        if adapter is None:
+            from seapot.adapter import make_adapter
+
+            adapter = make_adapter(env)
         self.env, self.agent, self.adapter = env, agent, adapter
         self.bus = bus if bus is not None else EventBus()
         agent_bus = getattr(agent, "bus", None)

@@ -224,7 +224,7 @@ def _source_knowledge(scenario: Scenario, progress: bool) -> None:
 
 
 def _uses_source(method: str) -> bool:
-    from seapot.methods import get_method
+    from seapot.registry import get_method
 
     return get_method(method).uses_source
 

@@ -316,3 +316,7 @@ def _detector_settings(config: SeapotConfig, env) -> DetectorSettings | None:
     if base is not None and hasattr(base, "sensor_range") and getattr(base, "sensor_noise", 0) > 0:
         settings = settings_for_sensor(base.sensor_noise, 0.0, base.sensor_range)
     return dataclasses.replace(settings, **(config.detector or {}))
+
+
+def build(env, source, rng, config: SeapotConfig, bus) -> SeapotAgent:
+    return SeapotAgent(source, config, rng=rng, bus=bus, env=env)

@@ -7,13 +7,12 @@ import numpy as np
 import pytest
 
 import voxelhome  # noqa: F401
-from seapot.adapter import make_adapter
 from seapot.baselines.library import (PolicyLibrary, busiest_cells, return_moments, start_distribution,
                                       variant_env)
 from seapot.driver import Driver
 from seapot.exceptions import ConfigError
 from seapot.mdp import TabularMDP, solve
-from seapot.methods import METHODS, make_agent, parse_params
+from seapot.registry import make_agent, method_names, parse_params
 from seapot.source import SourceKnowledge
 
 NAV = "voxelhome/TaxiNav-v0"  # 100 states: the taxi grid, navigate to the blue stand
@@ -31,14 +30,14 @@ def _score(env, policy) -> float:
 
 
 def _run(agent, env, episodes, seed=0):
-    driver = Driver(env, agent, make_adapter(env), seed=seed)
+    driver = Driver(env, agent, seed=seed)
     return [driver.run_episode() for _ in range(episodes)]
 
 
 def test_baselines_are_registered():
     for name in ("ppr", "bpr", "rs", "dyna-q"):
-        assert name in METHODS
-    assert {"seapot", "rmax", "source"} <= set(METHODS)
+        assert name in method_names()
+    assert {"seapot", "rmax", "source"} <= set(method_names())
     with pytest.raises(ConfigError, match="planning_steps"):
         parse_params("dyna-q", {"planing_steps": 5})
     with pytest.raises(ConfigError, match="psi"):

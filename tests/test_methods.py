@@ -7,18 +7,17 @@ import numpy as np
 import pytest
 
 import voxelhome  # noqa: F401
-from seapot.adapter import make_adapter
 from seapot.driver import Driver
 from seapot.events import EventBus, EventRecorder
 from seapot.exceptions import ConfigError
-from seapot.methods import METHODS, make_agent, parse_params
+from seapot.registry import make_agent, method_names, parse_params
 
 
-@pytest.mark.parametrize("name", METHODS)
+@pytest.mark.parametrize("name", method_names())
 def test_every_method_runs_an_episode(name):
     env = gym.make("voxelhome/TaxiNav-v0")
     agent = make_agent(name, env, seed=0)
-    total, steps, _ = Driver(env, agent, make_adapter(env), seed=0).run_episode()
+    total, steps, _ = Driver(env, agent, seed=0).run_episode()
     assert steps > 0 and np.isfinite(total)
 
 
@@ -30,7 +29,7 @@ def test_agent_events_reach_the_driver_bus():
     env.unwrapped.world.place(8, 8)
     bus, rec = EventBus(), EventRecorder()
     bus.subscribe(rec)
-    driver = Driver(env, agent, make_adapter(env), bus, seed=1)
+    driver = Driver(env, agent, bus=bus, seed=1)
     for _ in range(10):
         driver.run_episode()
     assert rec.of("change_detected") and rec.of("subspace_extracted")
@@ -47,3 +46,15 @@ def test_parameter_errors_name_the_accepted_ones():
         parse_params("seapot", {"active_epsilon": 2.0})
     assert parse_params("seapot", {"n": 4, "active_epsilon": 0}).active_epsilon == 0.0
     assert parse_params("seapot", {"detector": {"threshold": 0.8}}).detector == {"threshold": 0.8}
+
+
+@pytest.mark.parametrize("first", ["seapot.baselines.ppr", "seapot.transfer", "seapot.registry", "seapot"])
+def test_no_import_order_hides_a_method(first):
+    # Once, the baselines registered themselves when seapot.methods was imported; importing
+    # a baseline module first left 3 of the 7 methods.
+    import subprocess
+    import sys
+
+    code = f"import {first}\nfrom seapot.registry import method_names\nprint(','.join(method_names()))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert set(out.strip().split(",")) == {"seapot", "rmax", "source", "ppr", "rs", "bpr", "dyna-q", "model_transfer"}

@@ -7,10 +7,9 @@ import numpy as np
 import pytest
 
 import voxelhome  # noqa: F401
-from seapot.adapter import make_adapter
 from seapot.driver import Driver
 from seapot.exceptions import ConfigError
-from seapot.methods import get_method, make_agent, parse_params
+from seapot.registry import get_method, make_agent, parse_params
 from seapot.source import SourceKnowledge
 
 NAV = "voxelhome/HouseholdNav-v0"
@@ -23,7 +22,7 @@ def _run(method, seed, episodes, cells=BENCH):
     for x, y in cells:
         env.unwrapped.world.place(x, y)
     agent = make_agent(method, env, source=source, seed=seed)
-    driver = Driver(env, agent, make_adapter(env), seed=100 + seed)
+    driver = Driver(env, agent, seed=100 + seed)
     return [driver.run_episode() for _ in range(episodes)], agent
 
 
@@ -67,7 +66,7 @@ def test_a_cell_turned_into_a_hole_is_learnt():
     source = SourceKnowledge.from_model(gym.make("FrozenLake-v1", is_slippery=False), np.random.default_rng(0))
     target = gym.make("FrozenLake-v1", is_slippery=False, desc=["SFFF", "FHFH", "FHFH", "FFFG"])
     agent = make_agent("model_transfer", target, source=source)
-    driver = Driver(target, agent, make_adapter(target), seed=0)
+    driver = Driver(target, agent, seed=0)
     results = [driver.run_episode() for _ in range(6)]
     assert results[0][0] == 0.0  # the source route now runs into the new hole
     assert all(r == 1.0 for r, _, _ in results[-3:]), results
@@ -98,5 +97,5 @@ def test_rewards_read_back_from_the_source_q_plan_the_same():
     for x, y in BENCH:
         env.unwrapped.world.place(x, y)
     agent = make_agent("model_transfer", env, source=_WithoutRewards(source), seed=0)
-    driver = Driver(env, agent, make_adapter(env), seed=100)
+    driver = Driver(env, agent, seed=100)
     assert [driver.run_episode() for _ in range(3)] == results

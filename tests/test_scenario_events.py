@@ -7,7 +7,6 @@ import textwrap
 import numpy as np
 import pytest
 
-from seapot.adapter import make_adapter
 from seapot.driver import Driver
 from seapot.events import EventBus, EventRecorder
 from seapot.scenario import EventSchedule, ScenarioEventWarning, load_scenario_text
@@ -54,7 +53,7 @@ def _drive(sc, agent, steps: int, probe):
     env = sc.make_env()
     bus, rec = EventBus(), EventRecorder()
     bus.subscribe(rec)
-    driver = Driver(env, agent, make_adapter(env), bus, seed=0)
+    driver = Driver(env, agent, bus=bus, seed=0)
     schedule = EventSchedule(sc.events, bus)
     seen = []
     for _ in range(steps):
@@ -110,7 +109,7 @@ def test_an_edit_the_world_refuses_at_run_time_is_skipped_with_a_warning():
     sc = _scenario("[[events]]\nepisode = 0\nstep = 2\nadd = [[8, 1], [8, 2]]\n")
     env = sc.make_env()
     world = env.unwrapped.world
-    driver = Driver(env, Scripted(), make_adapter(env), seed=0)
+    driver = Driver(env, Scripted(), seed=0)
     schedule = EventSchedule(sc.events)
     driver.step()
     world.place(8, 2, "sofa")  # someone (a viewer user) got there first
@@ -172,7 +171,7 @@ def test_calling_apply_due_twice_before_a_step_changes_nothing():
     env = sc.make_env()
     bus, rec = EventBus(), EventRecorder()
     bus.subscribe(rec)
-    driver = Driver(env, Scripted([1, 1, 0, 0]), make_adapter(env), bus, seed=0)
+    driver = Driver(env, Scripted([1, 1, 0, 0]), bus=bus, seed=0)
     schedule = EventSchedule(sc.events, bus)
     for _ in range(5):
         schedule.apply_due(driver)

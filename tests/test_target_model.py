@@ -7,7 +7,6 @@ import numpy as np
 
 import voxelhome  # noqa: F401
 from seapot import planning
-from seapot.adapter import make_adapter
 from seapot.driver import Driver
 from seapot.experience import Experience, TaskSlices
 from seapot.source import SourceKnowledge
@@ -117,7 +116,7 @@ def test_ties_are_tight_enough_to_leave_a_blocked_doorway():
         env = gym.make("voxelhome/House-v0", **kw)
         env.unwrapped.world.place(2, 4)
         agent = SeapotAgent(source, SeapotConfig(), rng=np.random.default_rng(seed), env=env)
-        driver = Driver(env, agent, make_adapter(env), seed=seed)
+        driver = Driver(env, agent, seed=seed)
         first.append(driver.run_episode())
     assert all(done for _, _, done in first), first
     assert np.mean([r for r, _, _ in first]) > -100, first  # the optimum is -58.4
@@ -148,7 +147,7 @@ def test_a_doorway_walked_through_and_then_blocked_costs_one_detour():
     for seed in range(4):
         env = gym.make("voxelhome/House-v0", **kw)
         agent = SeapotAgent(source, SeapotConfig(), rng=np.random.default_rng(seed), env=env)
-        driver = Driver(env, agent, make_adapter(env), seed=seed)
+        driver = Driver(env, agent, seed=seed)
         driver.run_episode()
         env.unwrapped.world.place(2, 4)
         after.append(driver.run_episode()[0])

@@ -7,11 +7,10 @@ import numpy as np
 import pytest
 
 import voxelhome  # noqa: F401
-from seapot.adapter import make_adapter
 from seapot.driver import Driver
 from seapot.events import EventBus, EventRecorder
 from seapot.exceptions import ConfigError
-from seapot.methods import NoTransfer
+from seapot.baselines.no_transfer import NoTransfer
 from seapot.rmax import RMaxConfig
 from seapot.source import SourceKnowledge
 from seapot.transfer import SeapotAgent, SeapotConfig
@@ -37,7 +36,7 @@ def _run(env_id, cells, method, seed, episodes, block="obstacle", config=SeapotC
         agent = SeapotAgent(source, config=config, rng=rng, bus=bus, env=env)
     else:
         agent = NoTransfer(env.unwrapped.n_states, 5, RMaxConfig(), rng)
-    driver = Driver(env, agent, make_adapter(env), bus, seed=100 + seed)
+    driver = Driver(env, agent, bus=bus, seed=100 + seed)
     results = [driver.run_episode() for _ in range(episodes)]
     return results, rec, agent
 
@@ -121,7 +120,7 @@ def _removed_obstacle_run(seed: int, episodes: int, epsilon: float):
     source = SourceKnowledge.from_model(source_env, np.random.default_rng(0))
     env = gym.make("voxelhome/House-v0", **kwargs)  # ...and is open in the target
     agent = SeapotAgent(source, config=SeapotConfig(active_epsilon=epsilon), rng=np.random.default_rng(seed), env=env)
-    driver = Driver(env, agent, make_adapter(env), seed=seed)
+    driver = Driver(env, agent, seed=seed)
     results = [driver.run_episode() for _ in range(episodes)]
     # The composed policy's path from the start in a slip-free copy of the target.
     det = gym.make("voxelhome/House-v0", **kwargs, slip=0.0)
@@ -170,7 +169,7 @@ def test_pick_and_place_round_a_block_beside_the_item():
                        task={"kind": "pick_and_place", "source": "kitchen", "destination": "study"})
         agent = SeapotAgent(SourceKnowledge.from_model(env, np.random.default_rng(0)), config=SeapotConfig(),
                             rng=np.random.default_rng(seed), env=env)
-        driver = Driver(env, agent, make_adapter(env), seed=seed)
+        driver = Driver(env, agent, seed=seed)
         results, placed = [], False
         for _ in range(8):
             driver.reset()
@@ -268,7 +267,7 @@ def test_seapot_on_a_plain_discrete_env():
     bus, rec = EventBus(), EventRecorder()
     bus.subscribe(rec)
     agent = SeapotAgent(source, config=SeapotConfig(), rng=np.random.default_rng(0), bus=bus, env=env)
-    driver = Driver(env, agent, make_adapter(env), bus, seed=0)
+    driver = Driver(env, agent, bus=bus, seed=0)
     results = [driver.run_episode() for _ in range(15)]
     assert [e.signal for e in rec.of("change_detected")][0] == "model"
     # Exploring beside the holes ends a few episodes in one; then the detour is known.
@@ -283,7 +282,7 @@ def _sofa_run(share: bool, seed: int, episodes: int):
     for x in (0, 1, 2):  # the experiments' household target: a sofa across the living room
         env.unwrapped.world.place(x, 7, "sofa")
     agent = SeapotAgent(source, config=SeapotConfig(share_dynamics=share), rng=np.random.default_rng(seed), env=env)
-    driver = Driver(env, agent, make_adapter(env), seed=seed)
+    driver = Driver(env, agent, seed=seed)
     rewards = [driver.run_episode()[0] for _ in range(episodes)]
     return agent, rewards
 
@@ -338,7 +337,7 @@ def _lake_success(slippery: bool, seed: int, config=SeapotConfig(), episodes: in
     source = SourceKnowledge.from_model(_frozenlake(LAKE_SOURCE, slippery), np.random.default_rng(0))
     env = _frozenlake(LAKE_TARGET, slippery)
     agent = SeapotAgent(source, config, rng=np.random.default_rng(seed), env=env)
-    driver = Driver(env, agent, make_adapter(env), seed=seed)
+    driver = Driver(env, agent, seed=seed)
     results = [driver.run_episode() for _ in range(episodes)]
     return float(np.mean([r > 0 for r, _, _ in results[10:]]))
 

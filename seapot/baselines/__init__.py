@@ -7,6 +7,10 @@
   (Brys et al. 2015).
 - `dyna_q`: Dyna-Q (Sutton 1990), learning from scratch with model-based planning.
 
-Each implements the driver's Agent protocol and is registered by name in `seapot.methods`
-(`registration`), next to "rmax" (R-MAX without transfer) and "seapot".
+- `model_transfer`: the source model patched by observation, replanned globally.
+- `no_transfer`: R-MAX learning the target from nothing ("rmax").
+- `source_policy`: the source policy, never adapted ("source").
+
+Each implements the driver's Agent protocol, has a `build` function, and is registered by
+name in `seapot.registry`, next to "seapot".
 """

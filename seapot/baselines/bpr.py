@@ -109,3 +109,12 @@ class BPRAgent:
     def greedy_policy(self) -> np.ndarray:
         """The policy BPR would run next."""
         return self.library.policies[self.select()].copy()
+
+
+def build(env, source, rng, config: BPRConfig, bus) -> BPRAgent:
+    """BPR over `source` if it is a `PolicyLibrary`; otherwise over a library built around
+    the env's current world (it plus `library_size - 1` worlds with one busy cell blocked)."""
+    from seapot.baselines.library import PolicyLibrary, library_around
+
+    library = source if isinstance(source, PolicyLibrary) else library_around(env, config.library_size)
+    return BPRAgent(library, config, rng)

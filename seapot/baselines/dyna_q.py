@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from seapot.adapter import n_actions, n_states
 from seapot.baselines.qtable import QTable
 from seapot.exceptions import ConfigError
 from seapot.model import TabularModel
@@ -117,3 +118,7 @@ def _plan(q, succ, done, count, reward_sum, total, n_slots, pairs, n_pairs, unif
                     best = q[s2, b]
             target += gamma * best
         q[s, a] += alpha * (target - q[s, a])
+
+
+def build(env, source, rng, config: DynaQConfig, bus) -> DynaQAgent:
+    return DynaQAgent(n_states(env), n_actions(env), config, rng)

@@ -136,3 +136,7 @@ class ModelTransferAgent:
         self.arrays.order = backward_order(self.arrays.succ, self.arrays.cont)
         self.value, _ = value_iteration(self.arrays, self.config.gamma, value0=self.value)
         self.replans += 1
+
+
+def build(env, source, rng, config: ModelTransferConfig, bus) -> ModelTransferAgent:
+    return ModelTransferAgent(source, config)

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from seapot.adapter import n_actions, n_states
 from seapot.baselines.qtable import QTable
 from seapot.exceptions import ConfigError
 
@@ -136,3 +137,7 @@ class PPRAgent:
         self.gain[k] = (self.gain[k] * self.uses[k] + self.ret) / (self.uses[k] + 1)
         self.uses[k] += 1
         self.tau += self.config.delta_tau
+
+
+def build(env, source, rng, config: PPRConfig, bus) -> PPRAgent:
+    return PPRAgent(n_states(env), n_actions(env), source.source_policy[None, :], config, rng)

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from seapot.adapter import n_actions, n_states
 from seapot.baselines.qtable import QTable
 from seapot.exceptions import ConfigError
 
@@ -112,3 +113,7 @@ class RewardShapingAgent:
         q = self.table.q
         target = r + shaping + (0.0 if a2 is None else c.gamma * q[s2, a2])
         q[s, a] += c.alpha * (target - q[s, a])
+
+
+def build(env, source, rng, config: RewardShapingConfig, bus) -> RewardShapingAgent:
+    return RewardShapingAgent(n_states(env), n_actions(env), source.source_policy, config, rng)

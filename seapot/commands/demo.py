@@ -14,10 +14,9 @@ import gymnasium as gym
 import numpy as np
 
 import voxelhome  # noqa: F401
-from seapot.adapter import make_adapter
 from seapot.driver import Driver
 from seapot.events import EventBus
-from seapot.methods import make_agent
+from seapot.registry import make_agent
 from seapot.source import SourceKnowledge
 
 NAME = "demo"
@@ -64,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
         if method == "seapot":
             bus.subscribe(lambda e: _narrate(e, where) if e.episode < args.explain else None)
         agent = make_agent(method, env, source=source, seed=args.seed, bus=bus)
-        driver = Driver(env, agent, make_adapter(env), bus, seed=args.seed)
+        driver = Driver(env, agent, bus=bus, seed=args.seed)
         rewards = []
         print(f"== {method} ==")
         for i in range(args.episodes):

@@ -40,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
     from web.app import ViewerApp
     from web.methods import method_names
     from web.scenarios import resolve_scenario
-    from seapot.methods import get_method
+    from seapot.registry import get_method
 
     params = {k: v for k, v in (("n", args.n), ("epsilon", args.epsilon)) if v is not None}
     scenario = resolve_scenario(args.scenario, method=args.method, params=params)

@@ -268,7 +268,7 @@ def prepare(jobs: Iterable[Job], cache_dir: str | None) -> None:
 
 
 def _uses_source(job: Job) -> bool:
-    from seapot.methods import get_method
+    from seapot.registry import get_method
 
     return get_method(job.method.method).uses_source
 
@@ -294,9 +294,8 @@ def final_policy(agent: Any) -> np.ndarray | None:
 
 def run_job(job: Job, cache_dir: str | None = None) -> dict[str, Any]:
     """Run one job; returns its per-episode results (and the final policy's exact score)."""
-    from seapot.adapter import make_adapter
     from seapot.driver import Driver
-    from seapot.methods import make_agent
+    from seapot.registry import make_agent
 
     t0 = time.perf_counter()
     env = job.env.make(job.max_steps, job.target)
@@ -308,7 +307,7 @@ def run_job(job: Job, cache_dir: str | None = None) -> dict[str, Any]:
     env_seed, agent_seed = job.seeds()
     agent = make_agent(job.method.method, env, source=source, rng=np.random.default_rng(agent_seed),
                        **dict(job.method.params))
-    driver = Driver(env, agent, make_adapter(env), seed=env_seed)
+    driver = Driver(env, agent, seed=env_seed)
     rewards, steps, success = [], [], []
     for _ in range(job.episodes):
         total, n, done = driver.run_episode()

@@ -474,14 +474,14 @@ class _Loader:
     def agent(self, sec: Any):
         import dataclasses
 
-        from seapot.methods import get_method, method_names, parse_params
+        from seapot.registry import get_method, method_names, parse_params
         from seapot.exceptions import ConfigError
 
         if isinstance(sec, dict):
             sec = Section({}, "agent", self.path)
         names = method_names()
         method = sec.string("method", "seapot", choices=names)
-        fields = {f.name: f for f in dataclasses.fields(get_method(method).params)}
+        fields = {f.name: f for f in dataclasses.fields(get_method(method).params_class)}
         sec.allow(("method", "seed", *fields), f"parameter of method {method!r}")
         seed = sec.integer("seed", 0, 0, 2**63 - 1)
         params = {k: v for k, v in sec.data.items() if k not in ("method", "seed")}
@@ -496,7 +496,7 @@ class _Loader:
 
     # -- [run] --------------------------------------------------------------------------------
     def run_settings(self, sec: Any, method: str):
-        from seapot.methods import method_names
+        from seapot.registry import method_names
 
         if isinstance(sec, dict):
             sec = Section({}, "run", self.path)
@@ -523,7 +523,7 @@ class _Loader:
 
     # -- [expect] -----------------------------------------------------------------------------
     def expectations(self, sec: Any, method: str, run: RunSettings, events, world) -> Expectations:
-        from seapot.methods import method_names
+        from seapot.registry import method_names
 
         if isinstance(sec, dict):
             return Expectations()

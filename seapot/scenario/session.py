@@ -21,7 +21,6 @@ import warnings
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
 
-from seapot.adapter import make_adapter
 from seapot.driver import Driver
 from seapot.events import Event, EventBus
 from voxelhome.blocks import BLOCKS_MOVEMENT, block_id
@@ -154,7 +153,7 @@ class RunSession:
         self.bus = bus if bus is not None else EventBus()
         self.env = scenario.make_env()
         self.agent = scenario.make_agent(self.env, method, params, run=run, bus=self.bus)
-        self.driver = Driver(self.env, self.agent, make_adapter(self.env), self.bus, seed=scenario.env_seed(run))
+        self.driver = Driver(self.env, self.agent, bus=self.bus, seed=scenario.env_seed(run))
         self.schedule = EventSchedule(scenario.events, self.bus)
 
     def step(self):

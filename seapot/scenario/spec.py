@@ -256,7 +256,7 @@ class Scenario:
     def make_agent(self, env, method: str | None = None, params: dict[str, Any] | None = None,
                    run: int = 0, bus=None):
         """An agent of `method` (default: the scenario's, with its parameters) for `env`."""
-        from seapot.methods import get_method, make_agent
+        from seapot.registry import get_method, make_agent
 
         method = method or self.method
         if params is None:

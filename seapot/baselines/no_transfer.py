@@ -1,0 +1,32 @@
+"""R-MAX learning the target from nothing: the paper's "no transfer" baseline."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from seapot.adapter import n_actions, n_states
+from seapot.rmax import RMaxAgent, RMaxConfig
+
+
+class NoTransfer:
+    """An R-MAX learner over the whole target task, as the driver's Agent."""
+
+    name = "rmax"
+    mode = "learn"
+
+    def __init__(self, n_states: int, n_actions: int, config: RMaxConfig, rng: np.random.Generator) -> None:
+        self.learner = RMaxAgent(n_states, n_actions, config)
+        self.rng = rng
+
+    def begin_episode(self, state: int, features: np.ndarray, episode: int) -> None:
+        pass
+
+    def act(self, state: int) -> int:
+        return self.learner.act(state, self.rng)
+
+    def observe(self, state, action, reward, next_state, features, done) -> None:
+        self.learner.observe(state, action, reward, next_state, done)
+
+
+def build(env, source, rng, config: RMaxConfig, bus) -> NoTransfer:
+    return NoTransfer(n_states(env), n_actions(env), config, rng)

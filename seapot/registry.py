@@ -1,0 +1,155 @@
+"""Every method by name: how the runner, the experiments and the viewer make an agent.
+
+The registry imports no agent: each method is an entry point, "module:attribute" strings for
+its parameters dataclass and its builder, loaded on first use (as Gymnasium registers envs).
+So no import order can hide a method, and `import seapot.registry` stays cheap.
+
+`make_agent(name, env, source=..., seed=..., **params)` builds a driver-ready agent (see
+`seapot.driver.Agent`); an unknown or mistyped parameter is a clear `ConfigError` naming the
+accepted ones. Methods that reuse a source task take its `SourceKnowledge`; without one they
+take the exact solution of the env's current world, which is what a viewer or a quick run
+wants (the world before any edit).
+
+A builder is `build(env, source, rng, config, bus) -> Agent`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import importlib
+from typing import Any, Callable
+
+import numpy as np
+
+from seapot.exceptions import ConfigError
+
+Builder = Callable[..., Any]  # (env, source, rng, config, bus) -> Agent
+
+
+def load(entry: str | Any) -> Any:
+    """The object an entry point "module:attribute" names (anything else is returned as is)."""
+    if not isinstance(entry, str):
+        return entry
+    module, _, attr = entry.partition(":")
+    return getattr(importlib.import_module(module), attr)
+
+
+@dataclasses.dataclass(frozen=True)
+class Method:
+    """A method: its title, parameters dataclass and builder (entry points or objects)."""
+
+    name: str
+    title: str
+    params: str | type
+    build: str | Builder
+    uses_source: bool = True
+
+    @property
+    def params_class(self) -> type:
+        return load(self.params)
+
+    @property
+    def builder(self) -> Builder:
+        return load(self.build)
+
+
+REGISTRY: dict[str, Method] = {}
+
+
+def register(method: Method) -> None:
+    """Make a method available by name (a later one of the same name replaces it)."""
+    REGISTRY[method.name] = method
+
+
+for _method in (
+    Method("seapot", "SEAPoT (selective exploration)", "seapot.transfer:SeapotConfig", "seapot.transfer:build"),
+    Method("rmax", "R-MAX, no transfer", "seapot.rmax:RMaxConfig", "seapot.baselines.no_transfer:build",
+           uses_source=False),
+    Method("source", "source policy, never adapted", "seapot.baselines.source_policy:SourcePolicyConfig",
+           "seapot.baselines.source_policy:build"),
+    Method("ppr", "probabilistic policy reuse (PRQ-learning)", "seapot.baselines.ppr:PPRConfig",
+           "seapot.baselines.ppr:build"),
+    Method("rs", "policy transfer with reward shaping", "seapot.baselines.reward_shaping:RewardShapingConfig",
+           "seapot.baselines.reward_shaping:build"),
+    Method("bpr", "Bayesian policy reuse (BPR-EI)", "seapot.baselines.bpr:BPRConfig", "seapot.baselines.bpr:build"),
+    Method("dyna-q", "Dyna-Q, no transfer", "seapot.baselines.dyna_q:DynaQConfig", "seapot.baselines.dyna_q:build",
+           uses_source=False),
+    Method("model_transfer", "model transfer: source model patched, global replanning",
+           "seapot.baselines.model_transfer:ModelTransferConfig", "seapot.baselines.model_transfer:build"),
+):
+    register(_method)
+
+
+def method_names() -> list[str]:
+    return list(REGISTRY)
+
+
+def get_method(name: str) -> Method:
+    """The registered method `name`.
+
+    Raises:
+        ConfigError: an unknown name, with the closest one and the list.
+    """
+    try:
+        return REGISTRY[name]
+    except KeyError:
+        close = difflib.get_close_matches(name, REGISTRY, n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise ConfigError(f"unknown method {name!r}{hint}; methods: {', '.join(REGISTRY)}") from None
+
+
+def parse_params(name: str, params: dict[str, Any]) -> Any:
+    """The method's parameter dataclass from a dict, with clear errors.
+
+    Raises:
+        ConfigError: unknown method, unknown parameter (naming the closest), or a bad value.
+    """
+    cls = get_method(name).params_class
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    for key in params:
+        if key not in fields:
+            close = difflib.get_close_matches(key, fields, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            allowed = ", ".join(fields) or "none"
+            raise ConfigError(f"method {name!r} has no parameter {key!r}{hint}; parameters: {allowed}")
+    values = {}
+    for key, value in params.items():
+        default = fields[key].default
+        if isinstance(default, tuple) and isinstance(value, list):
+            value = tuple(value)
+        if isinstance(default, bool) != isinstance(value, bool) or (
+            isinstance(default, (int, float)) and not isinstance(value, (int, float))
+        ):
+            raise ConfigError(f"method {name!r}: parameter {key!r} must be like {default!r}, got {value!r}")
+        if isinstance(default, float) and isinstance(value, int):
+            value = float(value)
+        values[key] = value
+    try:
+        return cls(**values)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"method {name!r}: {exc}") from None
+
+
+def make_agent(name: str, env, *, source=None, seed: int = 0, bus=None,
+               rng: np.random.Generator | None = None, **params):
+    """An agent of method `name` for `env`.
+
+    Args:
+        name: a registered method ("seapot", "rmax", "source", the baselines).
+        env: the target environment.
+        source: the source task's `SourceKnowledge` (default: the exact solution of `env`'s
+            world as it is now, for methods that use one).
+        seed: seeds the agent's generator when `rng` is not given.
+        bus: where the agent reports its decisions (SEAPoT's events).
+        rng: the agent's generator.
+        **params: the method's parameters (see its dataclass).
+    """
+    method = get_method(name)
+    config = parse_params(name, params)
+    rng = rng if rng is not None else np.random.default_rng(seed)
+    if method.uses_source and source is None:
+        from seapot.source import SourceKnowledge
+
+        source = SourceKnowledge.from_model(env, np.random.default_rng(seed))
+    return method.builder(env, source, rng, config, bus)
