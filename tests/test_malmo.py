@@ -12,7 +12,7 @@ import pytest
 import voxelhome  # noqa: F401  (registers the environments)
 from voxelhome import Actions, MalmoError, VoxelHomeEnv
 from voxelhome.blocks import AIR, BY_NAME
-from voxelhome.malmo import InventoryItem, MalmoImportWarning, line_points, load_mission, reachable, read_inventory
+from voxelhome.malmo import InventoryItem, MalmoImportWarning, line_points, load_mission, read_inventory
 
 MISSIONS = Path(__file__).resolve().parents[1] / "scenarios" / "malmo"  # copies of the Malmo samples (MIT)
 DRAWN = ["cliff_walking_1.xml", "roommaze.xml", "tricky_arena_1.xml", "tutorial_6.xml"]
@@ -63,7 +63,7 @@ def test_agent_can_move_from_the_start(name):
         env.step(Actions.FORWARD)
         moved.add(_cell(env))
     assert moved - {mission.start[:2]}, "no heading lets the agent leave its start cell"
-    assert reachable(world, mission.start[:2]).sum() > 1
+    assert world.reachable(mission.start[:2]).sum() > 1
 
 
 # -- exact geometry, checked by hand against the XML ---------------------------------------------------
@@ -111,7 +111,7 @@ def test_roommaze_geometry():
     w = m.world
     assert (w.width, w.depth) == (7, 8) and m.origin == (-1, -2) and m.feet_y == 4
     assert m.start == (5, 1, 2)  # Malmo (4.5, 4, -0.5): block (4, -1), in a niche opening south
-    room = reachable(w, m.start[:2])
+    room = w.reachable(m.start[:2])
     expected = np.zeros_like(room)
     expected[2:6, 2:6] = True  # the 4 x 4 room, Malmo x 1..4, z 0..3
     expected[5, 1] = expected[2, 6] = True  # the start niche and the gold alcove

@@ -127,3 +127,24 @@ def test_house_from_plan_and_cuboids():
 def test_bad_house_descriptions(plan, landmarks, message):
     with pytest.raises(HouseError, match=message):
         House(name="bad", plan=plan, landmarks=landmarks).build()
+
+
+def test_headings_cells_and_poses_are_said_once():
+    import gymnasium as gym
+
+    import voxelhome  # noqa: F401
+    from voxelhome.world import Heading
+
+    assert [h.label for h in Heading] == ["north", "east", "south", "west"]
+    assert Heading.parse("South") is Heading.SOUTH
+    with pytest.raises(ValueError, match="unknown heading"):
+        Heading.parse("up")
+    env = gym.make("voxelhome/HouseholdNav-v0").unwrapped
+    w = env.world
+    assert w.xy(w.cell(3, 7)) == (3, 7)
+    s = env.encode(w.cell(3, 7), int(Heading.WEST), 0, 0)
+    assert env.pose(s) == (3, 7, Heading.WEST)
+    reach = w.reachable((2, 7))
+    assert reach[2, 7] and reach[9, 9] and not reach[4, 0]  # (4, 0) is a wall
+    w.place(2, 4)  # the doorway from the living room: the kitchen is still reached round it
+    assert w.reachable((2, 7))[0, 0]

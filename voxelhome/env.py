@@ -48,7 +48,7 @@ from voxelhome.errors import TaskError
 from voxelhome.house import House
 from voxelhome.houses import get_house
 from voxelhome.tasks import INVALID_REWARD, STEP_REWARD, SUCCESS_REWARD, Task, make_task
-from voxelhome.world import HEADING_DX, HEADING_DY, World
+from voxelhome.world import HEADING_DX, HEADING_DY, Heading, World
 
 
 class Actions(IntEnum):
@@ -59,7 +59,6 @@ class Actions(IntEnum):
     PUT_DOWN = 4  # put the carried item down on the agent's cell
 
 
-HEADINGS = ("north", "east", "south", "west")
 _RANDOM_BLOCK = 4096  # random numbers are drawn in blocks: one numpy call per 4096 steps
 
 
@@ -179,7 +178,7 @@ class VoxelHomeEnv(gym.Env):
 
     # -- state index -------------------------------------------------------------------------
     def _cell_index(self, x: int, y: int) -> int:
-        return y * self.world.width + x
+        return self.world.cell(x, y)
 
     def encode(self, cell: int, heading: int, p: int, d: int) -> int:
         """The factored state index: ((cell * 4 + heading) * |p| + p) * |d| + d, cell = y * W + x."""
@@ -196,6 +195,11 @@ class VoxelHomeEnv(gym.Env):
     def state(self) -> int:
         return self.encode(self.cell, self.heading, self.p, self.d)
 
+    def pose(self, state: int) -> tuple[int, int, Heading]:
+        """(x, y, heading) of a state index."""
+        cell, heading, _, _ = self.decode(int(state))
+        return (*self.world.xy(int(cell)), Heading(int(heading)))
+
     def state_cells(self, states: np.ndarray) -> np.ndarray:
         """(k, 2) array of the (x, y) cells of `states`, for potentials and drawing."""
         cell = np.asarray(states) // (4 * self.n_p * self.n_d)
@@ -205,7 +209,7 @@ class VoxelHomeEnv(gym.Env):
         """Where the task wants the agent next from `state`: the item, or the destination."""
         _, _, p, d = self.decode(int(state))
         cell = self._goal_cells[d] if (not self.places or p == self.held) else self._place_cells[p]
-        return cell % self.world.width, cell // self.world.width
+        return self.world.xy(cell)
 
     def move_item(self, place: str, *, now: bool = True) -> bool:
         """Someone moves the task's item to landmark `place` (a change of task, not of house).
@@ -245,7 +249,7 @@ class VoxelHomeEnv(gym.Env):
             self.d = self._pick_name(getattr(self.task, "goal", None), self.goals, rng)
         self.cell, self.heading = self._start_pose(rng)
         self.steps = 0
-        self.world.agent_cell = (self.cell % self.world.width, self.cell // self.world.width)
+        self.world.agent_cell = self.world.xy(self.cell)
         distance = self._read_distance()
         return self._obs(distance), {"state": self.state, "distance": distance}
 
@@ -262,7 +266,7 @@ class VoxelHomeEnv(gym.Env):
         reward, terminated, hazard = STEP_REWARD, False, False
         if a == 0:
             self.cell = self._fwd[self.cell * 4 + self.heading]
-            self.world.agent_cell = (self.cell % self.world.width, self.cell // self.world.width)
+            self.world.agent_cell = self.world.xy(self.cell)
             if self._hazard[self.cell]:
                 reward, terminated, hazard = self.hazard_reward, True, True
             elif not self.places and self.cell == self._goal_cells[self.d]:

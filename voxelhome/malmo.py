@@ -35,7 +35,7 @@ import numpy as np
 
 from voxelhome.blocks import AIR, BY_NAME
 from voxelhome.errors import MalmoError
-from voxelhome.world import FEET, HEADING_DX, HEADING_DY, World
+from voxelhome.world import FEET, HEADING_DX, HEADING_DY, Heading, World
 
 # Malmo block name -> voxelhome block name, where voxelhome has the block or a close stand-in.
 _SAME = (
@@ -121,7 +121,7 @@ class Mission:
     def describe(self) -> str:
         """One line: size, start, landmarks, number of warnings."""
         x, y, h = self.start
-        heading = ("north", "east", "south", "west")[h]
+        heading = Heading(h).label
         marks = ", ".join(f"{n} {c}" for n, c in self.world.landmarks.items())
         return (
             f"{self.path.name}: {self.world.width} x {self.world.depth} cells, start ({x}, {y}) facing "
@@ -624,26 +624,9 @@ def _walkable_near(world: World, cell: tuple[int, int]) -> tuple[int, int] | Non
     return None
 
 
-def reachable(world: World, cell: tuple[int, int]) -> np.ndarray:
-    """(width, depth) bool mask of the cells the agent can walk to from `cell`."""
-    free = ~world.blocked
-    reach = np.zeros_like(free)
-    reach[cell] = free[cell]
-    while True:
-        grown = reach.copy()
-        grown[1:, :] |= reach[:-1, :]
-        grown[:-1, :] |= reach[1:, :]
-        grown[:, 1:] |= reach[:, :-1]
-        grown[:, :-1] |= reach[:, 1:]
-        grown &= free
-        if np.array_equal(grown, reach):
-            return reach
-        reach = grown
-
-
 def _note_hazards(world: World, start: tuple[int, int], notes: list[str]) -> None:
     """One note on walkable cells Malmo's agent would fall from or swim in (not modelled)."""
-    free, reach, v = ~world.blocked, reachable(world, start), world.voxels
+    free, reach, v = ~world.blocked, world.reachable(start), world.voxels
     kinds = {"no floor (the agent would fall)": free & (v[:, :, 0] == AIR)}
     for name in UNMODELLED_HAZARDS:
         bid = BY_NAME[name].id

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import threading
 from dataclasses import dataclass
+from enum import IntEnum
 from typing import Callable
 
 import numpy as np
@@ -22,6 +23,32 @@ FEET, HEAD = 1, 2
 # Heading vectors (dx, dy), indexed by heading: north, east, south, west.
 HEADING_DX = (0, 1, 0, -1)
 HEADING_DY = (-1, 0, 1, 0)
+
+
+class Heading(IntEnum):
+    """Where the agent faces; y grows southwards, so north is -y."""
+
+    NORTH = 0
+    EAST = 1
+    SOUTH = 2
+    WEST = 3
+
+    @property
+    def label(self) -> str:
+        """"north", "east", "south" or "west"."""
+        return self.name.lower()
+
+    @classmethod
+    def parse(cls, name: str) -> Heading:
+        """A heading by its name, any case.
+
+        Raises:
+            ValueError: not one of north, east, south, west.
+        """
+        try:
+            return cls[name.upper()]
+        except KeyError:
+            raise ValueError(f"unknown heading {name!r}; headings: north, east, south, west") from None
 
 
 @dataclass(frozen=True)
@@ -85,6 +112,30 @@ class World:
     @property
     def n_cells(self) -> int:
         return self.width * self.depth
+
+    def xy(self, cell: int) -> tuple[int, int]:
+        """The (x, y) of a cell index (cell = y * width + x, as the state index counts them)."""
+        return int(cell) % self.width, int(cell) // self.width
+
+    def cell(self, x: int, y: int) -> int:
+        """The cell index of (x, y)."""
+        return int(y) * self.width + int(x)
+
+    def reachable(self, cell: tuple[int, int]) -> np.ndarray:
+        """(width, depth) bool mask of the cells the agent can walk to from (x, y) `cell`."""
+        free = ~self.blocked
+        reach = np.zeros_like(free)
+        reach[cell] = free[cell]
+        while True:
+            grown = reach.copy()
+            grown[1:, :] |= reach[:-1, :]
+            grown[:-1, :] |= reach[1:, :]
+            grown[:, 1:] |= reach[:, :-1]
+            grown[:, :-1] |= reach[:, 1:]
+            grown &= free
+            if np.array_equal(grown, reach):
+                return reach
+            reach = grown
 
     def inside(self, x: int, y: int) -> bool:
         return 0 <= x < self.width and 0 <= y < self.depth

@@ -49,8 +49,8 @@ def run(args: argparse.Namespace) -> int:
     cells = _cells(args.block)
 
     def where(state: int) -> str:
-        cell, h, _, _ = base.decode(int(state))
-        return f"({cell % base.world.width},{cell // base.world.width}) facing {HEADINGS[h]}"
+        x, y, heading = base.pose(state)
+        return f"({x},{y}) facing {heading.name[0]}"
 
     print(f"{args.env}: {base.n_states:,} states. The source task is solved on the unchanged home.")
     print(f"The target home has obstacles at {cells}.\n")

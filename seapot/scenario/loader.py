@@ -12,7 +12,6 @@ import os
 import re
 import textwrap
 import warnings
-from collections import deque
 from pathlib import Path
 from typing import Any
 
@@ -453,7 +452,7 @@ class _Loader:
                 self.edit(world, ev.action, cell, ev.block, where, start, places, at_start=ev.step == 0)
                 blame[tuple(cell)] = where
         if start is not None and events:
-            reach = _reachable(world, start[:2])
+            reach = world.reachable(tuple(start[:2]))
             for name, (x, y) in places.items():
                 if not reach[x, y]:
                     self.warnings.append(f"events: after the last event, landmark {name!r} at ({x}, {y}) cannot be "
@@ -585,7 +584,7 @@ class _Loader:
             return
         if world.is_blocked(*start[:2]):
             raise ScenarioError(self.path, "task.start", f"({start[0]}, {start[1]}) is blocked in the {label} world")
-        reach = _reachable(world, start[:2])
+        reach = world.reachable(tuple(start[:2]))
         for name, (x, y) in _task_cells(task, world).items():
             if not reach[x, y]:
                 raise ScenarioError(self.path, "task", f"landmark {name!r} at ({x}, {y}) cannot be reached from the "
@@ -640,17 +639,3 @@ def _state_count(world, task: dict) -> int:
         return world.n_cells * 4 * len(task.get("goals") or [1])
     k = len(task.get("places") or world.landmarks)
     return world.n_cells * 4 * (k + 1) * k
-
-
-def _reachable(world, cell) -> np.ndarray:
-    """(W, D) bool: cells reachable from `cell` by 4-neighbour moves through free cells."""
-    seen = np.zeros((world.width, world.depth), bool)
-    seen[cell] = True
-    todo = deque([cell])
-    while todo:
-        x, y = todo.popleft()
-        for nx, ny in ((x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1)):
-            if world.inside(nx, ny) and not seen[nx, ny] and not world.blocked[nx, ny]:
-                seen[nx, ny] = True
-                todo.append((nx, ny))
-    return seen

@@ -15,10 +15,10 @@ import math
 from typing import Any, Iterable
 
 from seapot.exceptions import ConfigError
+from voxelhome.world import Heading
 
 MISSING: Any = object()
 
-HEADINGS = ("north", "east", "south", "west")
 
 
 class ScenarioError(ConfigError):
@@ -210,8 +210,8 @@ def _range(lo: float | None, hi: float | None) -> str:
 
 def heading_of(value: Any, path: str, key: str) -> int:
     """A heading from 0..3 or a name (north, east, south, west)."""
-    if isinstance(value, str) and value.lower() in HEADINGS:
-        return HEADINGS.index(value.lower())
+    if isinstance(value, str) and value.upper() in Heading.__members__:
+        return int(Heading.parse(value))
     if is_int(value) and 0 <= value < 4:
         return int(value)
     raise ScenarioError(path, key, f"expected a heading (north, east, south, west or 0..3), {got(value)}")

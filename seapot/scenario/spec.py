@@ -16,9 +16,8 @@ from typing import Any, Callable
 
 import numpy as np
 
-from voxelhome.world import World
+from voxelhome.world import Heading, World
 
-HEADING_NAMES = ("north", "east", "south", "west")
 # Per-method outcome measures an [expect] bound can name (see docs/scenarios.md).
 METRICS: dict[str, str] = {
     "success_rate": "fraction of episodes that reached the goal (all runs)",
@@ -280,7 +279,7 @@ class Scenario:
                 f"carry the {self.task.get('item', 'cup')} from {self.task.get('source') or 'any place'} "
                 f"to {self.task.get('destination') or 'any place'}")
         start = "random start" if self.start is None else (
-            f"start ({self.start[0]}, {self.start[1]}) facing {HEADING_NAMES[self.start[2]]}")
+            f"start ({self.start[0]}, {self.start[1]}) facing {Heading(self.start[2]).label}")
         changes = len(self.source.edits) + len(self.target.edits)
         return (f"{self.world_source} {w.name!r} {w.width}x{w.depth}, {task}, {start}; "
                 f"{changes} source/target edit(s), {len(self.events)} event(s), "
