@@ -15,6 +15,9 @@ from typing import Any, Callable, ClassVar, IO
 import numpy as np
 
 
+Where = Callable[[int], str]  # names a state for a person: "(2, 7) facing north"
+
+
 @dataclass(frozen=True)
 class Event:
     """Base of all events: where in the run it happened."""
@@ -22,6 +25,10 @@ class Event:
     kind: ClassVar[str] = "event"
     episode: int
     step: int
+
+    def describe(self, where: Where = str) -> str:
+        """One line for a person: the viewer's log, the demo's narration. `where` names a state."""
+        return self.kind.replace("_", " ")
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dict with the event's kind first."""
@@ -50,7 +57,10 @@ class ChangeDetected(Event):
     kind: ClassVar[str] = "change_detected"
     state: int
     probability: float
-    signal: str  # "bocpd" (sensor changepoint), "model" (impossible transition), "active"
+    signal: str  # "bocpd" (sensor changepoint), "model" (unexpected transition), "active"
+
+    def describe(self, where: Where = str) -> str:
+        return f"change detected at {where(self.state)} ({self.signal}, probability {self.probability:.2f})"
 
 
 @dataclass(frozen=True)
@@ -65,6 +75,11 @@ class SubspaceExtracted(Event):
     frontier: tuple[int, ...]
     local_goals: tuple[int, ...]
     potentials: tuple[float, ...]
+
+    def describe(self, where: Where = str) -> str:
+        best = ", ".join(f"{where(g)} ({p:+.1f})" for g, p in list(zip(self.local_goals, self.potentials))[:2])
+        return (f"sub-space {self.subspace_id}: n = {self.n}, {len(self.closure)} closure states, "
+                f"{len(self.frontier)} frontier states; best local goals: {best or 'none'}")
 
 
 @dataclass(frozen=True)
@@ -88,6 +103,10 @@ class LocalPolicySolved(Event):
     exploration_steps: int  # since the sub-space was opened, or last reopened to learn more
     policy: tuple[tuple[int, int], ...] = ()  # (state, action) pairs inside the closure
 
+    def describe(self, where: Where = str) -> str:
+        return (f"local policy {self.subspace_id} solved after {self.exploration_steps} exploration steps "
+                f"(left at {where(self.goal)})")
+
 
 @dataclass(frozen=True)
 class PolicyComposed(Event):
@@ -97,6 +116,9 @@ class PolicyComposed(Event):
     subspace_id: int
     states: tuple[int, ...]
 
+    def describe(self, where: Where = str) -> str:
+        return f"policy composed: {len(self.states)} states of sub-space {self.subspace_id} leave the source policy"
+
 
 @dataclass(frozen=True)
 class EpisodeEnded(Event):
@@ -105,6 +127,10 @@ class EpisodeEnded(Event):
     kind: ClassVar[str] = "episode_end"
     total_reward: float
     success: bool
+
+    def describe(self, where: Where = str) -> str:
+        return (f"episode {self.episode} ended: reward {self.total_reward:.0f}, "
+                f"{'success' if self.success else 'truncated'}")
 
 
 Listener = Callable[[Event], None]
@@ -144,16 +170,6 @@ class EventRecorder:
 
     def of(self, kind: str) -> list[Event]:
         return [e for e in self.events if e.kind == kind]
-
-
-class JsonLinesWriter:
-    """A listener that writes each event as one JSON line."""
-
-    def __init__(self, stream: IO[str]) -> None:
-        self.stream = stream
-
-    def __call__(self, event: Event) -> None:
-        self.stream.write(json.dumps(event.to_dict(), separators=(",", ":")) + "\n")
 
 
 def _plain(value: Any) -> Any:

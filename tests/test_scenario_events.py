@@ -189,3 +189,13 @@ def test_waiting_is_counted_in_steps_across_an_episode_end():
     add, remove = rec.of("scenario_event")
     assert (add.episode, add.step, add.waited) == (1, 0, 15)
     assert (remove.episode, remove.step, remove.waited) == (1, 0, 14)
+
+
+def test_events_describe_themselves():
+    from seapot.events import ChangeDetected, EpisodeEnded, SubspaceExtracted
+
+    where = lambda s: f"<{s}>"  # noqa: E731
+    assert ChangeDetected(0, 3, 7, 0.91, "bocpd").describe(where) == "change detected at <7> (bocpd, probability 0.91)"
+    sub = SubspaceExtracted(0, 3, 2, 7, 3, (7, 8), (9,), (9,), (-4.0,))
+    assert sub.describe(where) == "sub-space 2: n = 3, 2 closure states, 1 frontier states; best local goals: <9> (-4.0)"
+    assert EpisodeEnded(4, 50, -12.0, True).describe() == "episode 4 ended: reward -12, success"

@@ -455,7 +455,7 @@ def test_a_scenario_file_runs_its_target_world_source_and_scripted_edits(tmp_pat
         app.step(1)  # the scripted obstacle lands once three actions are taken
         assert world.is_blocked(6, 6)
         scripted = [e for e in app.events if e.kind == "scenario_event"]
-        assert len(scripted) == 1 and app._describe(scripted[0]) == "scripted: add obstacle at (6, 6)"
+        assert len(scripted) == 1 and scripted[0].describe() == "scripted: add obstacle at (6, 6)"
         app.step(30)
         assert any(e.kind == "change_detected" for e in app.events)  # it meets (0, 6)
         assert any(label.endswith("03_household_blocked_doorway.toml") for label in app._choices)

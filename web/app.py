@@ -55,7 +55,6 @@ from web.scene import HouseScene, LayerToggles
 
 HISTORY_CAP = 400  # readings kept per state for the change plot
 PLOT_PERIOD = 0.25  # seconds between plot refreshes while playing
-ACTION_NAMES = ("forward", "turn left", "turn right", "pick up", "put down")
 HEADING_NAMES = ("north", "east", "south", "west")
 
 
@@ -309,7 +308,7 @@ class ViewerApp:
         if isinstance(event, (StepTaken, ExplorationStep)):  # one per step: counted, not narrated
             return
         self.events.append(event)
-        self.stats.last_event = self._describe(event)
+        self.stats.last_event = event.describe(self._state_text)
         if isinstance(event, EpisodeEnded):
             self.stats.episode_rewards.append(float(event.total_reward))
             self.stats.episode = event.episode + 1
@@ -320,25 +319,6 @@ class ViewerApp:
                 visit, reading, _ = series[-1]
                 series[-1] = (visit, reading, max(float(event.probability), series[-1][2]))
         self._plots_dirty = True
-
-    def _describe(self, event: Event) -> str:
-        if isinstance(event, ChangeDetected):
-            return f"change detected at {self._state_text(event.state)} (p = {event.probability:.2f}, {event.signal})"
-        if isinstance(event, SubspaceExtracted):
-            return (f"sub-space {event.subspace_id}: n = {event.n}, {len(event.closure)} closure states, "
-                    f"{len(event.frontier)} frontier, {len(event.local_goals)} local goals")
-        if isinstance(event, LocalPolicySolved):
-            return (f"local policy {event.subspace_id} solved after {event.exploration_steps} exploration steps "
-                    f"(goal {self._state_text(event.goal)})")
-        if isinstance(event, PolicyComposed):
-            return f"policy composed: local policy on {len(event.states)} states, source policy elsewhere"
-        if event.kind == "scenario_event":
-            where = ", ".join(f"({x}, {y})" for x, y in event.cells) or event.place
-            text = f"scripted: {event.action} {event.block if event.action != 'move_item' else 'item'} at {where}"
-            return text + (f" (skipped: {event.skipped})" if event.skipped else "")
-        if isinstance(event, EpisodeEnded):
-            return f"episode {event.episode} ended: reward {event.total_reward:.0f}, {'success' if event.success else 'truncated'}"
-        return event.kind.replace("_", " ")
 
     def _state_text(self, state: int) -> str:
         env = self.env.unwrapped

@@ -79,15 +79,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _narrate(event, where) -> None:
-    kind = event.kind
-    if kind == "change_detected":
-        print(f"  step {event.step}: change detected at {where(event.state)} "
-              f"({event.signal}, probability {event.probability:.2f})")
-    elif kind == "subspace_extracted":
-        best = ", ".join(f"{where(g)} ({p:+.1f})" for g, p in list(zip(event.local_goals, event.potentials))[:2])
-        print(f"    sub-space {event.subspace_id}: n={event.n}, {len(event.closure)} states, "
-              f"{len(event.frontier)} frontier states; best local goals: {best}")
-    elif kind == "local_policy_solved":
-        print(f"    explored {event.exploration_steps} steps, reached local goal {where(event.goal)}")
-    elif kind == "policy_composed":
-        print(f"    composed: local policy on {len(event.states)} states, source policy elsewhere")
+    indent = "  " if event.kind == "change_detected" else "    "
+    if event.kind in ("change_detected", "subspace_extracted", "local_policy_solved", "policy_composed"):
+        prefix = f"step {event.step}: " if event.kind == "change_detected" else ""
+        print(f"{indent}{prefix}{event.describe(where)}")

@@ -49,6 +49,11 @@ class ScenarioEventApplied(Event):
     waited: int
     skipped: str = ""  # why the world refused it, if it did
 
+    def describe(self, where=str) -> str:
+        cells = ", ".join(f"({x}, {y})" for x, y in self.cells) or self.place
+        text = f"scripted: {self.action} {self.block if self.action != 'move_item' else 'item'} at {cells}"
+        return text + (f" (skipped: {self.skipped})" if self.skipped else "")
+
 
 class EventSchedule:
     """The scripted events of one run, applied to a driver's env in order.
