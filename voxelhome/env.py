@@ -47,7 +47,7 @@ from voxelhome.blocks import BLOCKS, ITEM_IDS, WALL, BY_NAME
 from voxelhome.errors import TaskError
 from voxelhome.house import House
 from voxelhome.houses import get_house
-from voxelhome.tasks import INVALID_REWARD, STEP_REWARD, SUCCESS_REWARD, Task, make_task
+from voxelhome.tasks import INVALID_REWARD, STEP_REWARD, SUCCESS_REWARD, Task, make_task, state_count, task_shape
 from voxelhome.world import HEADING_DX, HEADING_DY, Heading, World
 
 
@@ -137,12 +137,10 @@ class VoxelHomeEnv(gym.Env):
         names = list(world.landmarks)
         places, goals = self.task.resolve(names)
         self.places, self.goals = places, goals
-        self.n_p = len(places) + 1 if places else 1  # p == len(places): the item is held
-        self.n_d = len(goals)
+        self.n_p, self.n_d = task_shape(places, goals)  # p == len(places): the item is held
         self.held = len(places)
-        W, H = world.width, world.depth
-        self.n_cells = W * H
-        self.n_states = self.n_cells * 4 * self.n_p * self.n_d
+        self.n_cells = world.n_cells
+        self.n_states = state_count(self.n_cells, places, goals)
         # State index = pose * task_slices + (p, d): moving and turning keep the slice, so
         # agents may share what they learn of the house's dynamics across task slices.
         self.task_slices = self.n_p * self.n_d
@@ -154,7 +152,7 @@ class VoxelHomeEnv(gym.Env):
         self.action_space = spaces.Discrete(len(Actions))
         self.observation_space = spaces.Dict(
             {
-                "cell": spaces.MultiDiscrete([W, H]),
+                "cell": spaces.MultiDiscrete([world.width, world.depth]),
                 "heading": spaces.Discrete(4),
                 "inventory": spaces.MultiBinary(len(ITEM_IDS)),
                 "viewpoint": spaces.Box(0, len(BLOCKS) - 1, (view_size, view_size), np.uint8),
@@ -163,7 +161,7 @@ class VoxelHomeEnv(gym.Env):
             }
         )
         # Read-only observation pieces shared between steps (they never change in place).
-        self._cell_obs = [_frozen(np.array([c % W, c // W], dtype=np.int64)) for c in range(self.n_cells)]
+        self._cell_obs = [_frozen(np.array(world.xy(c), dtype=np.int64)) for c in range(self.n_cells)]
         self._task_obs = [[_frozen(np.array([p, d], dtype=np.int64)) for d in range(self.n_d)] for p in range(self.n_p)]
         self._inventory_obs = [_frozen(np.zeros(len(ITEM_IDS), np.int8)), _frozen(self._held_vector())]
         self._layout_rev = -1

@@ -81,6 +81,17 @@ class PickAndPlace:
 Task = Navigate | PickAndPlace
 
 
+def task_shape(places: list[str], goals: list[str]) -> tuple[int, int]:
+    """(|p|, |d|): the item's places plus "held" (1 without an item), and the goals."""
+    return (len(places) + 1 if places else 1), len(goals)
+
+
+def state_count(n_cells: int, places: list[str], goals: list[str]) -> int:
+    """States of a task in a house of `n_cells` cells: cell x heading x p x d."""
+    n_p, n_d = task_shape(places, goals)
+    return n_cells * 4 * n_p * n_d
+
+
 def _check_names(names: list[str], landmarks: list[str], what: str) -> None:
     for n in names:
         if n not in landmarks:

@@ -44,6 +44,7 @@ from seapot.scenario.spec import (
 )
 from voxelhome.blocks import BLOCKS_MOVEMENT, BY_NAME
 from voxelhome.errors import VoxelHomeError, WorldEditError
+from voxelhome.tasks import make_task, state_count
 
 TOP_KEYS = ("name", "title", "description", "world", "task", "source", "target", "events", "agent",
             "run", "expect")
@@ -635,7 +636,5 @@ def _task_cells(task: dict, world) -> dict[str, tuple[int, int]]:
 
 
 def _state_count(world, task: dict) -> int:
-    if task["kind"] == "navigate":
-        return world.n_cells * 4 * len(task.get("goals") or [1])
-    k = len(task.get("places") or world.landmarks)
-    return world.n_cells * 4 * (k + 1) * k
+    places, goals = make_task(task).resolve(list(world.landmarks))
+    return state_count(world.n_cells, places, goals)
