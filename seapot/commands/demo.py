@@ -14,10 +14,9 @@ import gymnasium as gym
 import numpy as np
 
 import voxelhome  # noqa: F401
-from seapot.adapter import make_adapter
 from seapot.driver import Driver
 from seapot.events import EventBus
-from seapot.methods import make_agent
+from seapot.registry import make_agent
 from seapot.source import SourceKnowledge
 
 NAME = "demo"
@@ -50,8 +49,8 @@ def run(args: argparse.Namespace) -> int:
     cells = _cells(args.block)
 
     def where(state: int) -> str:
-        cell, h, _, _ = base.decode(int(state))
-        return f"({cell % base.world.width},{cell // base.world.width}) facing {HEADINGS[h]}"
+        x, y, heading = base.pose(state)
+        return f"({x},{y}) facing {heading.name[0]}"
 
     print(f"{args.env}: {base.n_states:,} states. The source task is solved on the unchanged home.")
     print(f"The target home has obstacles at {cells}.\n")
@@ -64,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
         if method == "seapot":
             bus.subscribe(lambda e: _narrate(e, where) if e.episode < args.explain else None)
         agent = make_agent(method, env, source=source, seed=args.seed, bus=bus)
-        driver = Driver(env, agent, make_adapter(env), bus, seed=args.seed)
+        driver = Driver(env, agent, bus=bus, seed=args.seed)
         rewards = []
         print(f"== {method} ==")
         for i in range(args.episodes):
@@ -80,15 +79,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _narrate(event, where) -> None:
-    kind = event.kind
-    if kind == "change_detected":
-        print(f"  step {event.step}: change detected at {where(event.state)} "
-              f"({event.signal}, probability {event.probability:.2f})")
-    elif kind == "subspace_extracted":
-        best = ", ".join(f"{where(g)} ({p:+.1f})" for g, p in list(zip(event.local_goals, event.potentials))[:2])
-        print(f"    sub-space {event.subspace_id}: n={event.n}, {len(event.closure)} states, "
-              f"{len(event.frontier)} frontier states; best local goals: {best}")
-    elif kind == "local_policy_solved":
-        print(f"    explored {event.exploration_steps} steps, reached local goal {where(event.goal)}")
-    elif kind == "policy_composed":
-        print(f"    composed: local policy on {len(event.states)} states, source policy elsewhere")
+    indent = "  " if event.kind == "change_detected" else "    "
+    if event.kind in ("change_detected", "subspace_extracted", "local_policy_solved", "policy_composed"):
+        prefix = f"step {event.step}: " if event.kind == "change_detected" else ""
+        print(f"{indent}{prefix}{event.describe(where)}")

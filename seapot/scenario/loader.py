@@ -12,7 +12,6 @@ import os
 import re
 import textwrap
 import warnings
-from collections import deque
 from pathlib import Path
 from typing import Any
 
@@ -45,6 +44,7 @@ from seapot.scenario.spec import (
 )
 from voxelhome.blocks import BLOCKS_MOVEMENT, BY_NAME
 from voxelhome.errors import VoxelHomeError, WorldEditError
+from voxelhome.tasks import make_task, state_count
 
 TOP_KEYS = ("name", "title", "description", "world", "task", "source", "target", "events", "agent",
             "run", "expect")
@@ -453,7 +453,7 @@ class _Loader:
                 self.edit(world, ev.action, cell, ev.block, where, start, places, at_start=ev.step == 0)
                 blame[tuple(cell)] = where
         if start is not None and events:
-            reach = _reachable(world, start[:2])
+            reach = world.reachable(tuple(start[:2]))
             for name, (x, y) in places.items():
                 if not reach[x, y]:
                     self.warnings.append(f"events: after the last event, landmark {name!r} at ({x}, {y}) cannot be "
@@ -474,14 +474,14 @@ class _Loader:
     def agent(self, sec: Any):
         import dataclasses
 
-        from seapot.methods import get_method, method_names, parse_params
+        from seapot.registry import get_method, method_names, parse_params
         from seapot.exceptions import ConfigError
 
         if isinstance(sec, dict):
             sec = Section({}, "agent", self.path)
         names = method_names()
         method = sec.string("method", "seapot", choices=names)
-        fields = {f.name: f for f in dataclasses.fields(get_method(method).params)}
+        fields = {f.name: f for f in dataclasses.fields(get_method(method).params_class)}
         sec.allow(("method", "seed", *fields), f"parameter of method {method!r}")
         seed = sec.integer("seed", 0, 0, 2**63 - 1)
         params = {k: v for k, v in sec.data.items() if k not in ("method", "seed")}
@@ -496,7 +496,7 @@ class _Loader:
 
     # -- [run] --------------------------------------------------------------------------------
     def run_settings(self, sec: Any, method: str):
-        from seapot.methods import method_names
+        from seapot.registry import method_names
 
         if isinstance(sec, dict):
             sec = Section({}, "run", self.path)
@@ -523,7 +523,7 @@ class _Loader:
 
     # -- [expect] -----------------------------------------------------------------------------
     def expectations(self, sec: Any, method: str, run: RunSettings, events, world) -> Expectations:
-        from seapot.methods import method_names
+        from seapot.registry import method_names
 
         if isinstance(sec, dict):
             return Expectations()
@@ -585,7 +585,7 @@ class _Loader:
             return
         if world.is_blocked(*start[:2]):
             raise ScenarioError(self.path, "task.start", f"({start[0]}, {start[1]}) is blocked in the {label} world")
-        reach = _reachable(world, start[:2])
+        reach = world.reachable(tuple(start[:2]))
         for name, (x, y) in _task_cells(task, world).items():
             if not reach[x, y]:
                 raise ScenarioError(self.path, "task", f"landmark {name!r} at ({x}, {y}) cannot be reached from the "
@@ -636,21 +636,5 @@ def _task_cells(task: dict, world) -> dict[str, tuple[int, int]]:
 
 
 def _state_count(world, task: dict) -> int:
-    if task["kind"] == "navigate":
-        return world.n_cells * 4 * len(task.get("goals") or [1])
-    k = len(task.get("places") or world.landmarks)
-    return world.n_cells * 4 * (k + 1) * k
-
-
-def _reachable(world, cell) -> np.ndarray:
-    """(W, D) bool: cells reachable from `cell` by 4-neighbour moves through free cells."""
-    seen = np.zeros((world.width, world.depth), bool)
-    seen[cell] = True
-    todo = deque([cell])
-    while todo:
-        x, y = todo.popleft()
-        for nx, ny in ((x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1)):
-            if world.inside(nx, ny) and not seen[nx, ny] and not world.blocked[nx, ny]:
-                seen[nx, ny] = True
-                todo.append((nx, ny))
-    return seen
+    places, goals = make_task(task).resolve(list(world.landmarks))
+    return state_count(world.n_cells, places, goals)

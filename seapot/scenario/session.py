@@ -21,7 +21,6 @@ import warnings
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
 
-from seapot.adapter import make_adapter
 from seapot.driver import Driver
 from seapot.events import Event, EventBus
 from voxelhome.blocks import BLOCKS_MOVEMENT, block_id
@@ -49,6 +48,11 @@ class ScenarioEventApplied(Event):
     scheduled_step: int
     waited: int
     skipped: str = ""  # why the world refused it, if it did
+
+    def describe(self, where=str) -> str:
+        cells = ", ".join(f"({x}, {y})" for x, y in self.cells) or self.place
+        text = f"scripted: {self.action} {self.block if self.action != 'move_item' else 'item'} at {cells}"
+        return text + (f" (skipped: {self.skipped})" if self.skipped else "")
 
 
 class EventSchedule:
@@ -154,7 +158,7 @@ class RunSession:
         self.bus = bus if bus is not None else EventBus()
         self.env = scenario.make_env()
         self.agent = scenario.make_agent(self.env, method, params, run=run, bus=self.bus)
-        self.driver = Driver(self.env, self.agent, make_adapter(self.env), self.bus, seed=scenario.env_seed(run))
+        self.driver = Driver(self.env, self.agent, bus=self.bus, seed=scenario.env_seed(run))
         self.schedule = EventSchedule(scenario.events, self.bus)
 
     def step(self):
