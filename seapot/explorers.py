@@ -34,7 +34,7 @@ class ExplorerContext:
         source_policy: pi^S, int (S,).
         potential: maps parent states to local-goal potentials.
         optimism: "model" (untried pairs as the model predicts, except what the source wrote
-            off, see `optimistic_pairs`) or "bound" (every untried pair: classic R-MAX).
+            off, see `optimism`) or "bound" (every untried pair: classic R-MAX).
         bound: the value of an optimistic pair.
         near: the states around the change, where what the source wrote off is looked at again.
         opened: the sub-space was extracted where the sensor saw farther than in the source.
@@ -109,6 +109,7 @@ class RMaxExplorer(Explorer):
         super().__init__(sub, ctx)
         self.q = np.zeros((0, ctx.model.n_actions))
         self.gap = np.inf  # what optimism adds to the value at the change
+        self.hopeful: set[tuple[int, int]] = set()  # pairs valued above the model in the last solve
         self.refresh()
 
     def act(self, state: int, rng: np.random.Generator) -> int:
@@ -125,7 +126,7 @@ class RMaxExplorer(Explorer):
         model = self.ctx.model
         visits = model.experience.visits(state, action)
         if model.patched[state, action] or visits <= (self.ctx.m if model.visited[state] else model.m_new) \
-                or self.sub.to_local(next_state) is None:
+                or (state, action) in self.hopeful or self.sub.to_local(next_state) is None:
             self.refresh()
 
     def greedy(self, state: int) -> int | None:
@@ -170,14 +171,16 @@ class RMaxExplorer(Explorer):
         known = model.known_mask(parent, ctx.m)
         if ctx.learned_rows == "empirical":
             succ_p, cont, rsa = _empirical(model.experience.seen, parent, succ_p.shape[2], known, succ_p, cont, rsa)
-        hopeful = optimistic_pairs(ctx, parent, ~known)
+        replaced, bonus = optimism(ctx, parent, ~known)
         allowed = np.zeros(A, bool)
         allowed[self.actions] = True
         rsa[:, ~allowed] = -np.inf
-        hopeful &= allowed[None, :]
+        replaced &= allowed[None, :]
+        hopeful = replaced | ((bonus > 0) & allowed[None, :])
+        self.hopeful = {(int(parent[i]), int(a)) for i, a in np.argwhere(hopeful)}
         plain_rsa, plain_cont = rsa.copy(), cont
-        rsa = np.where(hopeful, ctx.bound, rsa)
-        cont = np.where(hopeful[:, :, None], 0.0, cont)
+        rsa = np.where(replaced, ctx.bound, rsa + np.where(allowed[None, :], bonus, 0.0))
+        cont = np.where(replaced[:, :, None], 0.0, cont)
         # Successors outside M' only sit on padding (real ones were admitted as goals).
         lut = np.full(model.n_states, -1, np.int64)
         lut[parent] = np.arange(L)
@@ -206,32 +209,38 @@ class RMaxExplorer(Explorer):
                     sub.add_state(t)
 
 
-def optimistic_pairs(ctx: ExplorerContext, parent: np.ndarray, unknown: np.ndarray) -> np.ndarray:
-    """Pairs of `parent` states worth the bound rather than the model's prediction.
+def optimism(ctx: ExplorerContext, parent: np.ndarray, unknown: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Where the pairs of `parent` states are valued above the model's prediction.
 
-    Under classic optimism, every untried pair. Under "model" optimism, those whose prediction
-    comes from the source writing them off, until the target has tested it: next to the change
-    (`ctx.near`), a pair that may lead where the source's episodes ended badly (a hole, lava:
-    an end worth less than the bound), until the agent has arrived there once and seen whether
-    it still ends; and, where the sensor saw the view open up, a pair the source saw stay put
-    (a wall or furniture that may be gone), until it stayed put or went somewhere new. A slip
-    tests neither. Changes are local, as furniture that moved leaves a gap where it stood, so
-    near a change what the source ruled out is worth one look.
+    Returns (replaced, bonus): pairs `replaced` are worth the bound outright (R-MAX's
+    fictitious state); `bonus` (L, A) is added to the expected reward of the others.
+
+    Under classic optimism every untried pair is replaced. Under "model" optimism, what the
+    source wrote off is looked at again until the target has tested it, because changes are
+    local (furniture that moved leaves a gap where it stood):
+    - next to the change (`ctx.near`), an outcome the source saw end badly (a hole): the
+      agent may hope the state is live now, so that outcome's share continues at the bound.
+      What arriving there paid stays (lava's -100 keeps the agent out); arriving once tests it;
+    - where the sensor saw the view open up, a pair the source saw stay put (a wall or
+      furniture that may be gone) is replaced, until it stayed put or went somewhere new.
+    A slip tests neither.
     """
     m = ctx.model
     succ, p, done, reward = m.src_succ[parent], m.src_prob[parent], m.src_done[parent], m.src_reward[parent]
+    bonus = np.zeros(unknown.shape)
     if ctx.optimism == "bound":
-        hopeful = unknown.copy()
+        replaced = unknown.copy()
     else:
+        replaced = np.zeros(unknown.shape, bool)
         near = np.isin(parent, ctx.near) if ctx.near is not None else np.zeros(parent.size, bool)
         untested_end = (p > 0) & done & (reward < ctx.bound) & ~m.arrived[succ]
-        hopeful = untested_end.any(axis=2) & near[:, None]
+        bonus = ctx.gamma * ctx.bound * np.where(untested_end, p, 0.0).sum(axis=2) * near[:, None]
     if ctx.opened:
         stay = np.where(succ == parent[:, None, None], p, 0.0).sum(axis=2) >= 0.5
         seen = m.experience.seen
         stayed = ((seen.succ[parent] == parent[:, None, None]) & (seen.count[parent] > 0)).any(axis=2)
-        hopeful |= stay & ~stayed & ~m.patched[parent]
-    return hopeful
+        replaced |= stay & ~stayed & ~m.patched[parent]
+    return replaced, bonus
 
 
 def _empirical(seen, parent, K, known, succ_p, cont, rsa):
@@ -266,8 +275,8 @@ class QLearningExplorer(Explorer):
         row = self.table.get(s)
         if row is None:
             q = self.ctx.model.q(s)
-            hopeful = optimistic_pairs(self.ctx, np.array([s]), np.ones((1, q.size), bool))[0]
-            prior = np.where(hopeful, self.ctx.bound, q)[self.actions]
+            replaced, bonus = optimism(self.ctx, np.array([s]), np.ones((1, q.size), bool))
+            prior = np.where(replaced[0], self.ctx.bound, q + bonus[0])[self.actions]
             row = self.table[s] = np.where(np.isfinite(prior), prior, self.ctx.bound)
         return row
 

@@ -369,3 +369,41 @@ def test_the_papers_variant_runs_as_the_paper_describes():
     assert (pi[outside] == agent.source_policy[outside]).all()
     assert all(pi[s] == a for r in agent.regions for s, a in r.policy.items() if not
                any(s in later.policy for later in agent.regions[r.id + 1:]))
+
+
+def test_an_optimistic_pair_once_tried_is_planned_without_its_optimism():
+    # Found re-measuring scenario 05 (seed 13): where the sensor saw the view open, R-MAX
+    # valued a wall at the bound; after bumping it once that optimism was gone from the
+    # values the agent acted on only if something else made it re-solve. It pushed into the
+    # wall about 390 times, to the 1,000-step limit.
+    from seapot.scenario import load_scenario
+
+    scenario = load_scenario("scenarios/05_pick_and_place_moved_table.toml")
+    scenario.seed = 13
+    session = scenario.start_run(run=0)
+    steps = 0
+    while True:
+        session.step()
+        steps += 1
+        if session.driver.done:
+            break
+    assert steps < 600, steps
+
+
+def test_a_written_off_end_is_looked_at_again_only_at_its_own_price():
+    # The Malmo cliff walk: lava along the cliff was lava in the source too. Hoping a hole
+    # next to a change is gone is worth a look (FrozenLake), but arriving in lava still costs
+    # -100: the optimism is about what comes after arriving, not about the arrival. Before,
+    # every run's first episode ended in the lava on purpose.
+    from seapot.scenario import load_scenario
+
+    scenario = load_scenario("scenarios/14_malmo_cliff_walking.toml")
+    for run in range(2):
+        session = scenario.start_run(run=run)
+        rewards = []
+        for _ in range(3):
+            session.driver.reset()
+            while not session.driver.done:
+                session.step()
+            rewards.append(session.driver.total_reward)
+        assert min(rewards) > -100, rewards
