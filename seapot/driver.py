@@ -104,7 +104,7 @@ class Driver:
         self.state = s2
         self.done = bool(terminated or truncated)
         if self.done:
-            self.bus.emit(EpisodeEnded(self.episode, self.t, self.total_reward, bool(terminated)))
+            self.bus.emit(EpisodeEnded(self.episode, self.t, self.total_reward, _success(terminated, info)))
         return StepResult(s, a, float(r), s2, bool(terminated), bool(truncated), info)
 
     def run_episode(self) -> tuple[float, int, bool]:
@@ -113,4 +113,10 @@ class Driver:
         while True:
             res = self.step()
             if self.done:
-                return self.total_reward, self.t, res.terminated
+                return self.total_reward, self.t, _success(res.terminated, res.info)
+
+
+def _success(terminated: bool, info: dict[str, Any]) -> bool:
+    """Whether an episode that ended reached its goal: the env's `info["success"]` where it
+    says (voxelhome: stepping into lava ends the episode too), else that it ended."""
+    return bool(info.get("success", False)) if "success" in info or info.get("hazard") else bool(terminated)

@@ -288,3 +288,29 @@ def test_lava_ends_the_episode_and_the_exact_source_walks_round_it():
     env.start = (3, 7, 1)
     with pytest.raises(TaskError, match="hazard"):
         env.reset(seed=0)
+
+
+def test_an_episode_that_ends_in_lava_is_not_a_success():
+    from seapot.driver import Driver
+    from seapot.events import EventBus, EventRecorder
+
+    class Forward:
+        name, mode = "forward", "source"
+
+        def begin_episode(self, *args):
+            pass
+
+        def act(self, state):
+            return 0
+
+        def observe(self, *args):
+            pass
+
+    env = gym.make("voxelhome/House-v0", house="household", task={"kind": "navigate", "goal": "study"},
+                   start=(2, 7, 1), slip=0.0)
+    env.unwrapped.world.set_block(3, 7, 0, "lava")  # the cell east of the start
+    bus, rec = EventBus(), EventRecorder()
+    bus.subscribe(rec)
+    reward, steps, success = Driver(env, Forward(), bus=bus, seed=0).run_episode()
+    assert (reward, steps, success) == (-100.0, 1, False)
+    assert rec.of("episode_end")[0].success is False
