@@ -30,7 +30,7 @@ class Change(NamedTuple):
     signal: str
     state: int
     probability: float
-    opened: bool = False  # the sensor reads farther than in the source: something was removed
+    opened: bool = False  # the sensor reads farther than before: something was removed
 
 
 class ChangeMonitor:
@@ -51,6 +51,7 @@ class ChangeMonitor:
         self.changed: set[int] = set()
         self.acknowledged: set[tuple[int, int, int, bool]] = set()
         self.last_probability: dict[int, float] = {}
+        self.recent: dict[int, float] = {}  # pose -> moving average of its readings
 
     def watch(self, state: int, features: np.ndarray) -> bool:
         """Feed a state's sensor reading to its pose's detector; True if it detects a change."""
@@ -61,8 +62,11 @@ class ChangeMonitor:
             history = self.source.sensor_history(state)
             if len(history):
                 self.detector.prime(pose, history[:, 0])
-        reading = self.detector.update(pose, float(features[0]))
+        x = float(features[0])
+        reading = self.detector.update(pose, x)
         self.last_probability[int(state)] = float(reading.probability)
+        self._before = self.recent.get(pose, x)  # what this pose read lately, for `_opened`
+        self.recent[pose] = 0.8 * self._before + 0.2 * x
         return bool(reading.detected)
 
     def check(self, s: int, a: int, s2: int, done: bool, features: np.ndarray,
@@ -85,11 +89,13 @@ class ChangeMonitor:
         return None
 
     def _opened(self, state: int, features: np.ndarray) -> bool:
-        """Whether the reading is well above what the source read here (three deviations)."""
+        """Whether the reading is well above what was read here before: in the source, or
+        lately (an obstacle added, then taken away again)."""
         history = self.source.sensor_history(state)
         if not len(history):
             return False
-        return bool(features[0] > history[:, 0].mean() + max(3.0 * history[:, 0].std(), 1e-6))
+        before = min(float(history[:, 0].mean()), self._before)
+        return bool(features[0] > before + max(3.0 * history[:, 0].std(), 1e-6))
 
     def probability(self, state: int) -> float:
         """The change probability of `state`'s latest sensor reading (0 if never read)."""

@@ -209,6 +209,34 @@ class TargetModel:
         self.patched[x, a] = True
         self.sweeper.push(x)
 
+    def unpatch_blocked(self, states: np.ndarray, actions: np.ndarray) -> int:
+        """Give pairs patched as blocked (likeliest outcome: staying put) their source rows back.
+
+        For when the sensor sees the view open up where they are: the block may be gone. What
+        was seen of them is forgotten; meeting the block again patches them again. Returns how
+        many pairs were given back.
+        """
+        undone = 0
+        for x in np.asarray(states, dtype=np.int64).tolist():
+            for a in np.asarray(actions, dtype=np.int64).tolist():
+                if self.patched[x, a] and self.visited[x] and self.likeliest(x, a) == x \
+                        and _slot_of(self.src_succ, self.src_prob, x, a, x) < 0:
+                    for y in self.experience.slices.copies(x, a, x)[0].tolist():
+                        self.experience.seen.forget(y, a)
+                        K = self.src_succ.shape[2]
+                        self.arrays.succ[y, a, :K] = self.src_succ[y, a]
+                        self.arrays.succ[y, a, K:] = 0
+                        self.arrays.cont[y, a, K:] = 0.0
+                        self.prob[y, a, :K], self.prob[y, a, K:] = self.src_prob[y, a], 0.0
+                        self._reread(y, a)
+                        self.patched[y, a] = False
+                        self._patched_slots[y, a] = 0
+                        self.sweeper.push(y)
+                    undone += 1
+        if undone:
+            self.sweeper.run(self.arrays, self.value, self.pinned, self.edges.lists, self.gamma)
+        return undone
+
     def _arrive(self, t: int, done: bool, delta: float) -> None:
         """Arriving at `t` now ends (or not) and pays `delta` more: re-read every row into it.
 

@@ -211,6 +211,9 @@ class SeapotAgent:
             return
         at = change.state
         self.changes_detected += 1
+        if change.opened:  # what was patched as blocked near here may be open again
+            near = closure(self.reach, at, self.config.n, self.actions)
+            self.model.unpatch_blocked(near, self.actions)
         self.bus.emit(ChangeDetected(self.episode, self.t, at, change.probability, change.signal))
         holder = next((r for r in reversed(self.regions) if at in r.sub and r.phase is not Phase.MERGED), None)
         if holder is None:

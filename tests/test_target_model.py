@@ -152,3 +152,34 @@ def test_a_doorway_walked_through_and_then_blocked_costs_one_detour():
         env.unwrapped.world.place(2, 4)
         after.append(driver.run_episode()[0])
     assert max(after) > -100 and np.mean(after) > -100, after
+
+
+def test_a_block_patched_in_is_given_back_when_the_view_opens():
+    env = gym.make("voxelhome/HouseholdNav-v0")
+    u = env.unwrapped
+    source, model = _model(env)
+    door, through = _state(u, 4, 6, E), _state(u, 5, 6, E)
+    before = model.value[door]
+    model.observe(door, FORWARD, -1.0, door, False)  # blocked
+    assert model.patched[door, FORWARD] and model.value[door] < before - 0.5
+    assert model.unpatch_blocked(np.array([door, through]), np.array([FORWARD, LEFT, RIGHT])) == 1
+    assert not model.patched[door, FORWARD] and model.likeliest(door, FORWARD) == through
+    assert model.experience.visits(door, FORWARD) == 0
+    assert abs(model.value[door] - before) < 0.05
+
+
+def test_an_obstacle_added_then_removed_is_walked_through_again_once_seen():
+    # The viewer's click to remove a block: the distance sensor reads farther than it did
+    # lately, and the pairs patched as blocked there get the source's rows back. (Where the
+    # agent's detour never faces the doorway again, nothing tells it; seed 0 faces it.)
+    kw = dict(house="household", task={"kind": "navigate", "goal": "study"}, start=(2, 7, E))
+    env = gym.make("voxelhome/House-v0", **kw)
+    source = SourceKnowledge.from_model(env, np.random.default_rng(0))
+    agent = SeapotAgent(source, SeapotConfig(), rng=np.random.default_rng(0), env=env)
+    driver = Driver(env, agent, seed=0)
+    driver.run_episode()
+    env.unwrapped.world.place(4, 6)
+    blocked = [driver.run_episode()[0] for _ in range(4)]
+    env.unwrapped.world.remove(4, 6)
+    reopened = [driver.run_episode()[0] for _ in range(8)]
+    assert np.mean(reopened[-4:]) > np.mean(blocked[-3:]) + 8, (blocked, reopened)
