@@ -104,19 +104,24 @@ def test_a_move_seen_in_one_task_slice_patches_the_pose_in_every_slice():
     assert model.patched.sum() == K
 
 
+def _cup_to_the_study(seed: int):
+    """The household's cup from the kitchen to the study, from (2, 7) facing north: env, driver."""
+    kw = dict(house="household", task={"kind": "pick_and_place", "source": "kitchen", "destination": "study"},
+              start=(2, 7, 0))
+    source = SourceKnowledge.from_model(gym.make("voxelhome/House-v0", **kw), np.random.default_rng(0))
+    env = gym.make("voxelhome/House-v0", **kw)
+    agent = SeapotAgent(source, SeapotConfig(), rng=np.random.default_rng(seed), env=env)
+    return env, Driver(env, agent, seed=seed)
+
+
 def test_ties_are_tight_enough_to_leave_a_blocked_doorway():
     # With gamma = 0.95 the long way round from a blocked doorway is worth about as much as
     # bumping into it forever (0.04 apart). When a tie was 0.76 wide the source's forward won
     # it, and the agent pushed against the block until the step limit.
-    kw = dict(house="household", task={"kind": "pick_and_place", "source": "kitchen", "destination": "study"},
-              start=(2, 7, 0))
-    source = SourceKnowledge.from_model(gym.make("voxelhome/House-v0", **kw), np.random.default_rng(0))
     first = []
     for seed in range(5):
-        env = gym.make("voxelhome/House-v0", **kw)
+        env, driver = _cup_to_the_study(seed)
         env.unwrapped.world.place(2, 4)
-        agent = SeapotAgent(source, SeapotConfig(), rng=np.random.default_rng(seed), env=env)
-        driver = Driver(env, agent, seed=seed)
         first.append(driver.run_episode())
     assert all(done for _, _, done in first), first
     assert np.mean([r for r, _, _ in first]) > -100, first  # the optimum is -58.4
@@ -140,14 +145,9 @@ def test_a_doorway_walked_through_and_then_blocked_costs_one_detour():
     # still held the earlier walk through, so the agent pushed against the block about 50
     # times (a 1-in-k chance of passing looked better than the long way round): -138 to -188
     # in the next episode. The optimum is -58.4.
-    kw = dict(house="household", task={"kind": "pick_and_place", "source": "kitchen", "destination": "study"},
-              start=(2, 7, 0))
-    source = SourceKnowledge.from_model(gym.make("voxelhome/House-v0", **kw), np.random.default_rng(0))
     after = []
     for seed in range(4):
-        env = gym.make("voxelhome/House-v0", **kw)
-        agent = SeapotAgent(source, SeapotConfig(), rng=np.random.default_rng(seed), env=env)
-        driver = Driver(env, agent, seed=seed)
+        env, driver = _cup_to_the_study(seed)
         driver.run_episode()
         env.unwrapped.world.place(2, 4)
         after.append(driver.run_episode()[0])
