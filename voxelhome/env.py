@@ -59,6 +59,9 @@ class Actions(IntEnum):
     PUT_DOWN = 4  # put the carried item down on the agent's cell
 
 
+# Plain ints for the step loop (comparing with the enum's members costs an attribute lookup each).
+_FORWARD, _TURN_LEFT, _TURN_RIGHT, _PICK_UP = (int(a) for a in (Actions.FORWARD, Actions.TURN_LEFT,
+                                                                   Actions.TURN_RIGHT, Actions.PICK_UP))
 _RANDOM_BLOCK = 4096  # random numbers are drawn in blocks: one numpy call per 4096 steps
 
 
@@ -253,32 +256,32 @@ class VoxelHomeEnv(gym.Env):
 
     def step(self, action):
         a = int(action)
-        if not 0 <= a < 5:
+        if not 0 <= a < len(Actions):
             raise ValueError(f"invalid action {action!r}; actions are 0..4 ({', '.join(x.name for x in Actions)})")
         if self.world.layout_revision != self._layout_rev:
             self._sync_layout()
         if self.slip > 0.0:
             u = self._next_uniform()
             if u < self.slip:
-                a = 1 if u < 0.5 * self.slip else 2
+                a = _TURN_LEFT if u < 0.5 * self.slip else _TURN_RIGHT
         reward, terminated, hazard = STEP_REWARD, False, False
-        if a == 0:
+        if a == _FORWARD:
             self.cell = self._fwd[self.cell * 4 + self.heading]
             self.world.agent_cell = self.world.xy(self.cell)
             if self._hazard[self.cell]:
                 reward, terminated, hazard = self.hazard_reward, True, True
             elif not self.places and self.cell == self._goal_cells[self.d]:
                 reward, terminated = SUCCESS_REWARD, True
-        elif a == 1:
+        elif a == _TURN_LEFT:
             self.heading = (self.heading - 1) % 4
-        elif a == 2:
+        elif a == _TURN_RIGHT:
             self.heading = (self.heading + 1) % 4
-        elif a == 3:
+        elif a == _PICK_UP:
             if self.places and self.p != self.held and self.cell == self._place_cells[self.p]:
                 self.p = self.held
             else:
                 reward = INVALID_REWARD
-        else:
+        else:  # PUT_DOWN
             if self.places and self.p == self.held and self.cell == self._goal_cells[self.d]:
                 reward, terminated = SUCCESS_REWARD, True
             else:
@@ -336,7 +339,7 @@ class VoxelHomeEnv(gym.Env):
             c2, h2, p2 = cell.copy(), h.copy(), p.copy()
             r = np.full(S, STEP_REWARD)
             done = np.zeros(S, bool)
-            if act == 0:
+            if act == Actions.FORWARD:
                 c2 = fwd[cell, h]
                 if not self.places:
                     done = c2 == goal_cells[d]
@@ -344,11 +347,11 @@ class VoxelHomeEnv(gym.Env):
                 burnt = hazard[c2]
                 done = done | burnt
                 r[burnt] = self.hazard_reward
-            elif act == 1:
+            elif act == Actions.TURN_LEFT:
                 h2 = (h - 1) % 4
-            elif act == 2:
+            elif act == Actions.TURN_RIGHT:
                 h2 = (h + 1) % 4
-            elif act == 3:
+            elif act == Actions.PICK_UP:
                 ok = (p != self.held) & (cell == place_cells[p]) if self.places else np.zeros(S, bool)
                 p2 = np.where(ok, self.held, p)
                 r[~ok] = INVALID_REWARD
@@ -365,7 +368,7 @@ class VoxelHomeEnv(gym.Env):
         dn = np.zeros((S, A, K), bool)
         for a in range(A):
             # The intended action, then the two slips (left, right); equal outcomes are merged.
-            for k, (act, pr) in enumerate(((a, 1.0 - self.slip), (1, self.slip / 2), (2, self.slip / 2))):
+            for k, (act, pr) in enumerate(((a, 1.0 - self.slip), (_TURN_LEFT, self.slip / 2), (_TURN_RIGHT, self.slip / 2))):
                 n2, r2, d2 = outs[act]
                 merged = np.zeros(S, bool)
                 for j in range(k):
