@@ -469,8 +469,7 @@ class VoxelHomeEnv(gym.Env):
         """Where the task's item lies, or None when it is carried (or there is none)."""
         if not self.places or self.p == self.held:
             return None
-        c = self._place_cells[self.p]
-        return c % self.world.width, c // self.world.width
+        return self.world.xy(self._place_cells[self.p])
 
     def viewpoint(self) -> np.ndarray:
         """The egocentric grid of block ids the agent sees (cached per world revision)."""
@@ -486,8 +485,7 @@ class VoxelHomeEnv(gym.Env):
         return view
 
     def _compute_view(self, item: tuple[int, int] | None) -> np.ndarray:
-        W = self.world.width
-        x0, y0 = self.cell % W, self.cell // W
+        x0, y0 = self.world.xy(self.cell)
         h = self.heading
         fx, fy = HEADING_DX[h], HEADING_DY[h]
         rx, ry = HEADING_DX[(h + 1) % 4], HEADING_DY[(h + 1) % 4]

@@ -28,7 +28,6 @@ def top_down(env: VoxelHomeEnv) -> np.ndarray:
     """(H*16, W*16, 3) uint8 picture, north up: blocks, landmarks (yellow rim), item, agent."""
     ids = _top_ids(env).T  # (H, W)
     img = np.repeat(np.repeat(COLORS[ids], CELL_PX, 0), CELL_PX, 1)
-    W = env.world.width
     for x, y in env.world.landmarks.values():
         sl = img[y * CELL_PX : (y + 1) * CELL_PX, x * CELL_PX : (x + 1) * CELL_PX]
         sl[:2], sl[-2:], sl[:, :2], sl[:, -2:] = LANDMARK_COLOR, LANDMARK_COLOR, LANDMARK_COLOR, LANDMARK_COLOR
@@ -36,7 +35,7 @@ def top_down(env: VoxelHomeEnv) -> np.ndarray:
     if item is not None and env.item_id is not None:
         x, y = item
         img[y * CELL_PX + 5 : y * CELL_PX + 11, x * CELL_PX + 5 : x * CELL_PX + 11] = COLORS[env.item_id]
-    x, y = env.cell % W, env.cell // W
+    x, y = env.world.xy(env.cell)
     c = CELL_PX // 2
     body = img[y * CELL_PX + 3 : (y + 1) * CELL_PX - 3, x * CELL_PX + 3 : (x + 1) * CELL_PX - 3]
     body[:] = AGENT_COLOR
@@ -54,6 +53,6 @@ def ansi(env: VoxelHomeEnv) -> str:
     item = env.item_cell()
     if item is not None:
         grid[item[1], item[0]] = "*"
-    W = env.world.width
-    grid[env.cell // W, env.cell % W] = ARROWS[env.heading]
+    x, y = env.world.xy(env.cell)
+    grid[y, x] = ARROWS[env.heading]
     return "\n".join("".join(row) for row in grid) + "\n"

@@ -55,7 +55,6 @@ from web.scene import HouseScene, LayerToggles
 
 HISTORY_CAP = 400  # readings kept per state for the change plot
 PLOT_PERIOD = 0.25  # seconds between plot refreshes while playing
-HEADING_NAMES = ("north", "east", "south", "west")
 
 
 class PortInUseError(ConfigError):
@@ -321,10 +320,8 @@ class ViewerApp:
         self._plots_dirty = True
 
     def _state_text(self, state: int) -> str:
-        env = self.env.unwrapped
-        (x, y), = env.state_cells([state])
-        heading = int(env.decode(int(state))[1])
-        return f"({int(x)}, {int(y)}) facing {HEADING_NAMES[heading]}"
+        x, y, heading = self.env.unwrapped.pose(state)
+        return f"({x}, {y}) facing {heading.label}"
 
     def _record_reading(self, state: int, reading: float | None) -> None:
         probe = getattr(self.agent, "change_probability", None)
@@ -418,15 +415,12 @@ class ViewerApp:
         """The cell in front of the agent (may be outside the house or blocked)."""
         from voxelhome.world import HEADING_DX, HEADING_DY
 
-        env = self.env.unwrapped
-        cell, heading, _, _ = (int(v) for v in env.decode(int(self.driver.state)))
-        W = env.world.width
-        return cell % W + HEADING_DX[heading], cell // W + HEADING_DY[heading]
+        x, y, heading = self.env.unwrapped.pose(self.driver.state)
+        return x + HEADING_DX[heading], y + HEADING_DY[heading]
 
     def agent_pose(self) -> tuple[int, int, int]:
-        env = self.env.unwrapped
-        cell, heading, _, _ = (int(v) for v in env.decode(int(self.driver.state)))
-        return cell % env.world.width, cell // env.world.width, heading
+        x, y, heading = self.env.unwrapped.pose(self.driver.state)
+        return x, y, int(heading)
 
     # -- GUI -------------------------------------------------------------------------------
     def _build_gui(self) -> None:

@@ -227,10 +227,9 @@ class HouseScene:
     def show_state(self, state: int) -> None:
         """Put the agent at `state` (also after a reset, which emits no step event)."""
         with self._lock:
-            cell, heading, p, d = (int(v) for v in self._env.decode(int(state)))
-            W = self._env.world.width
-            x, y = cell % W, cell // W
-            self._pose = (x, y, heading, p, d)
+            _, _, p, d = (int(v) for v in self._env.decode(int(state)))
+            x, y, heading = self._env.pose(state)
+            self._pose = (x, y, int(heading), p, d)
             if not self._trail or self._trail[-1] != (x, y):
                 self._trail.append((x, y))
                 self._trail_dirty = True
