@@ -87,9 +87,10 @@ class Experience:
         slices: the `TaskSlices` that say where a transition is recorded.
     """
 
-    def __init__(self, slices: TaskSlices) -> None:
+    def __init__(self, slices: TaskSlices, capacity: int = 3) -> None:
         self.slices = slices
-        self.seen = TabularModel(slices.n_states, slices.n_actions)
+        # Room for as many outcomes a pair as the source saw: widening copies every array.
+        self.seen = TabularModel(slices.n_states, slices.n_actions, capacity)
 
     def record(self, s: int, a: int, r: float, s2: int, done: bool) -> tuple[np.ndarray, np.ndarray]:
         """Record a transition; returns the (state, next state) pairs it was recorded at."""

@@ -268,8 +268,9 @@ class TargetModel:
         self.arrays.rsa[x, b] = float((p * reward).sum())
 
     def _widen(self, k_new: int) -> None:
+        """Room for `k_new` outcomes a pair, and two more: each widening copies the model."""
         arr = self.arrays
-        pad = ((0, 0), (0, 0), (0, k_new - arr.succ.shape[2]))
+        pad = ((0, 0), (0, 0), (0, k_new + 2 - arr.succ.shape[2]))
         arr.succ, arr.cont, self.prob = np.pad(arr.succ, pad), np.pad(arr.cont, pad), np.pad(self.prob, pad)
 
     # ---- acting -----------------------------------------------------------------------------

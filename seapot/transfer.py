@@ -156,7 +156,8 @@ class SeapotAgent:
         self.slices = TaskSlices(source, k)
         nav = config.actions or getattr(base_env, "navigation_actions", None)
         self.actions = np.asarray(nav if nav is not None else range(A), dtype=np.int64)
-        self.model = TargetModel(source, Experience(self.slices), gamma=config.gamma, actions=self.actions,
+        width = int(np.diff(source.reach_ptr).max(initial=1))
+        self.model = TargetModel(source, Experience(self.slices, width), gamma=config.gamma, actions=self.actions,
                                  m_new=config.m_new)
         self.monitor = ChangeMonitor(source, self.slices, config.signals, _detector_settings(config, env))
         self.reach = Reachability.from_csr(source.reach_ptr, source.reach_next, S, A)
