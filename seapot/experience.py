@@ -33,6 +33,7 @@ class TaskSlices:
         self.n_states, self.n_actions = S, A
         self.k = int(slices) if slices and S % int(slices) == 0 else 1
         self.shared = np.zeros((S // self.k, A), bool)
+        self._offsets = np.arange(self.k)
         if self.k > 1:
             sig = _row_signatures(source, self.k).reshape(S // self.k, self.k, A)
             self.shared = ((sig == sig[:, :1, :]) & (sig != _BROKEN)).all(axis=1)
@@ -42,8 +43,7 @@ class TaskSlices:
         k = self.k
         if k == 1 or s % k != s2 % k or not self.shared[s // k, a]:
             return np.array([s], np.int64), np.array([s2], np.int64)
-        offsets = np.arange(k)
-        return (s // k) * k + offsets, (s2 // k) * k + offsets
+        return (s // k) * k + self._offsets, (s2 // k) * k + self._offsets
 
     def pose_states(self, s: int) -> np.ndarray:
         """Every state with the pose of `s` (itself alone without slices)."""

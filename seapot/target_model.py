@@ -39,6 +39,9 @@ class Verdict(IntEnum):
     NEW_ARRIVAL = 2  # a known next state that now ends the episode or pays differently
 
 
+_VERDICTS = tuple(Verdict)
+
+
 class _Edges:
     """Predecessor lists (per next state, the pairs and slots leading there), growable."""
 
@@ -103,7 +106,7 @@ class TargetModel:
     """
 
     def __init__(self, source, experience: Experience, *, gamma: float = 0.95,
-                 actions: np.ndarray | None = None, m_new: int = 1, threshold: float = 1e-4) -> None:
+                 actions: np.ndarray | None = None, m_new: int = 1, threshold: float = 3e-4) -> None:
         S, A = source.n_states, source.n_actions
         self.n_states, self.n_actions, self.gamma = S, A, float(gamma)
         self.experience, self.m_new = experience, int(m_new)
@@ -175,15 +178,9 @@ class TargetModel:
 
     def verdict(self, s: int, a: int, r: float, s2: int, done: bool) -> tuple[Verdict, int]:
         """The verdict on (s, a) -> (s2, r, done) against the source, and the source slot."""
-        k = _slot_of(self.src_succ, self.src_prob, s, a, s2)
-        if k < 0 or not self.visited[s]:
-            return Verdict.NEW_SUCCESSOR, -1
-        expect_done, expect_r = bool(self.src_done[s, a, k]), float(self.src_reward[s, a, k])
-        if self.arrive_done[s2] >= 0:
-            expect_done, expect_r = bool(self.arrive_done[s2]), expect_r + self.arrive_delta[s2]
-        if done != expect_done or abs(r - expect_r) > 1e-6 * (1.0 + abs(r)):
-            return Verdict.NEW_ARRIVAL, k
-        return Verdict.EXPECTED, k
+        v, k = _verdict(self.src_succ, self.src_prob, self.src_done, self.src_reward, self.arrive_done,
+                        self.arrive_delta, self.visited, s, a, float(r), s2, bool(done))
+        return _VERDICTS[v], k
 
     def _patch(self, x: int, a: int) -> None:
         """Make (x, a)'s row what the target showed of it."""
@@ -332,3 +329,21 @@ def _greedy(succ, cont, rsa, value, s, gamma, prefer, tie):
                 first = a
             n += 1
     return first, n
+
+
+@numba.njit(cache=True)
+def _verdict(succ, prob, src_done, src_reward, arrive_done, arrive_delta, visited, s, a, r, s2, done):
+    """(verdict, source slot) of (s, a) -> (s2, r, done); see `TargetModel.verdict`."""
+    k = -1
+    for j in range(succ.shape[2]):
+        if succ[s, a, j] == s2 and prob[s, a, j] > 0:
+            k = j
+            break
+    if k < 0 or not visited[s]:
+        return 1, -1
+    expect_done, expect_r = src_done[s, a, k], src_reward[s, a, k]
+    if arrive_done[s2] >= 0:
+        expect_done, expect_r = arrive_done[s2] == 1, expect_r + arrive_delta[s2]
+    if done != expect_done or abs(r - expect_r) > 1e-6 * (1.0 + abs(r)):
+        return 2, k
+    return 0, k
