@@ -106,7 +106,7 @@ class TargetModel:
     """
 
     def __init__(self, source, experience: Experience, *, gamma: float = 0.95,
-                 actions: np.ndarray | None = None, m_new: int = 1, threshold: float = 3e-4) -> None:
+                 actions: np.ndarray | None = None, m_new: int = 1, threshold: float = 1e-4) -> None:
         S, A = source.n_states, source.n_actions
         self.n_states, self.n_actions, self.gamma = S, A, float(gamma)
         self.experience, self.m_new = experience, int(m_new)
