@@ -109,9 +109,6 @@ class RMaxAgent:
             if terminal_rewards is not None:
                 self.terminal_bonus[ts] = np.asarray(terminal_rewards, dtype=np.float64)
         self.known = np.zeros((self.n_states, self.n_actions), np.bool_)
-        # Visits that make each pair known: m, unless a caller asks for more evidence on a pair
-        # (SEAPoT does when every outcome seen so far is one the source calls a slip).
-        self.m_pair = np.full((self.n_states, self.n_actions), config.m, np.int64)
         rsa = np.where(self.allowed, config.v_max, -np.inf)
         cont = np.zeros(self.model.succ.shape)
         order = np.flatnonzero(~self.pinned).astype(np.int32)
@@ -161,7 +158,7 @@ class RMaxAgent:
         if self.model.capacity != self.arrays.cont.shape[2]:
             self._widen()
         visits = self.model.total[s, a]
-        need = self.m_pair[s, a]
+        need = self.config.m
         newly_known = visits >= need and not self.known[s, a]
         if visits < need or not (newly_known or self.config.update_known):
             self.last_backups = 0
@@ -171,19 +168,6 @@ class RMaxAgent:
         self._refresh(s, a)
         self.replan(s)
         return bool(newly_known)
-
-    def forget(self, s: int, a: int, value: float) -> None:
-        """Make a known pair unknown again, worth `value`, until it is visited once more.
-
-        What it saw stays in the model's counts; the next visit makes it known with all of them.
-        """
-        if not self.known[s, a]:
-            return
-        self.known[s, a] = False
-        self.m_pair[s, a] = self.model.total[s, a] + 1
-        self.arrays.rsa[s, a] = value
-        self.arrays.cont[s, a] = 0.0
-        self.replan(s)
 
     def replan(self, s: int) -> int:
         """Back up `s` (whose model changed) and whatever its change reaches; returns backups."""

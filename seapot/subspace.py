@@ -59,10 +59,6 @@ class Reachability:
         sub = self.succ[states][:, actions]
         return np.unique(sub[self.known[states][:, actions]])
 
-    def visited(self, state: int) -> bool:
-        """True when the source task ever acted in `state`."""
-        return bool(self.known[state].any())
-
 
 def closure(reach: Reachability, state: int, n: int, actions: np.ndarray,
             stop: np.ndarray | None = None) -> np.ndarray:

@@ -170,13 +170,3 @@ def test_adapter_picks_where_the_state_comes_from():
     assert adapter.features(obs, info).tolist() == [info["distance"]]
     with pytest.raises(ConfigError, match="discrete state"):
         make_adapter(gym.make("CartPole-v1"))
-
-
-def test_forget_makes_a_known_pair_optimistic_until_its_next_visit():
-    agent = RMaxAgent(4, 2, RMaxConfig(m=1))
-    assert agent.observe(0, 1, -1.0, 2, False)
-    agent.forget(0, 1, 5.0)
-    assert not agent.known[0, 1]
-    assert agent.arrays.rsa[0, 1] == 5.0
-    assert agent.observe(0, 1, -1.0, 3, False)  # known again, from both samples
-    assert agent.model.total[0, 1] == 2 and agent.known[0, 1]
