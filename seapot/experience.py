@@ -61,10 +61,8 @@ def _row_signatures(source, k: int) -> np.ndarray:
     pair = np.repeat(np.arange(S * A), lengths)
     state = pair // A
     nxt = source.reach_next.astype(np.int64)
-    reward = getattr(source, "reach_reward", np.zeros(nxt.size))
-    done = getattr(source, "reach_done", np.zeros(nxt.size, bool))
-    fields = np.stack([nxt // k - state // k, source.reach_count, done.astype(np.int64),
-                       np.rint(np.asarray(reward) * 1e6).astype(np.int64)], axis=1).astype(np.uint64)
+    fields = np.stack([nxt // k - state // k, source.reach_count, source.reach_done.astype(np.int64),
+                       np.rint(source.reach_reward * 1e6).astype(np.int64)], axis=1).astype(np.uint64)
     h = np.zeros(nxt.size, np.uint64)
     with np.errstate(over="ignore"):
         for col in fields.T:

@@ -22,6 +22,7 @@ from typing import Any, Callable
 import numpy as np
 
 from seapot.exceptions import ArtifactError
+from seapot.mdp import TabularMDP
 from seapot.rmax import RMaxAgent, RMaxConfig, run_episode
 
 FORMAT = "seapot.source-knowledge"
@@ -102,6 +103,21 @@ class SourceKnowledge:
         """States adjacent to `s` under any action (Definition 3.1), sorted."""
         lo, hi = self.reach_ptr[s * self.n_actions], self.reach_ptr[(s + 1) * self.n_actions]
         return np.unique(self.reach_next[lo:hi])
+
+    def as_mdp(self) -> TabularMDP:
+        """The source model as padded (S, A, K) arrays: each outcome's probability from the
+        reach counts, its mean reward and its end (padding has probability 0)."""
+        S, A = self.n_states, self.n_actions
+        lengths = np.diff(self.reach_ptr)
+        K = max(int(lengths.max(initial=0)), 1)
+        pair = np.repeat(np.arange(S * A), lengths)
+        slot = np.arange(pair.size) - np.repeat(self.reach_ptr[:-1], lengths)
+        totals = np.bincount(pair, self.reach_count, minlength=S * A)[pair]
+        arrays = [np.zeros((S * A, K), dtype) for dtype in (np.int64, np.float64, np.float64, bool)]
+        for out, values in zip(arrays, (self.reach_next, self.reach_count / totals, self.reach_reward,
+                                        self.reach_done)):
+            out[pair, slot] = values
+        return TabularMDP(*(x.reshape(S, A, K) for x in arrays))
 
     def tried(self) -> np.ndarray:
         """bool (S, A): pairs with at least one observed transition."""

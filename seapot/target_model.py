@@ -112,23 +112,10 @@ class TargetModel:
         self.experience, self.m_new = experience, int(m_new)
         self.new_actions = np.zeros(A, bool)
         self.new_actions[np.arange(A) if actions is None else np.asarray(actions, dtype=np.int64)] = True
-        lengths = np.diff(source.reach_ptr)
-        K = max(int(lengths.max(initial=0)), 1)
-        pair = np.repeat(np.arange(S * A), lengths)
-        slot = np.arange(pair.size) - np.repeat(source.reach_ptr[:-1], lengths)
-        shape = (S * A, K)
-        succ = np.zeros(shape, np.int32)
-        prob = np.zeros(shape)
-        reward = np.zeros(shape)
-        done = np.zeros(shape, bool)
-        totals = np.repeat(np.add.reduceat(source.reach_count, source.reach_ptr[:-1][lengths > 0]), lengths[lengths > 0])
-        succ[pair, slot] = source.reach_next
-        prob[pair, slot] = source.reach_count / totals
-        reward[pair, slot] = getattr(source, "reach_reward", np.full(pair.size, -1.0))
-        done[pair, slot] = getattr(source, "reach_done", np.zeros(pair.size, bool))
-        self.src_succ, self.src_prob = succ.reshape(S, A, K), prob.reshape(S, A, K)
-        self.src_reward, self.src_done = reward.reshape(S, A, K), done.reshape(S, A, K)
-        tried = (lengths > 0).reshape(S, A)
+        mdp = source.as_mdp()
+        self.src_succ, self.src_prob = mdp.next_state.astype(np.int32), mdp.prob
+        self.src_reward, self.src_done = mdp.reward, mdp.done
+        tried = source.tried()
         self.visited = tried.any(axis=1)
         value = np.where(self.visited, np.asarray(source.value, dtype=np.float64), 0.0)
         # New ground: worth the best the source ever expected, until tried (R-MAX's optimism).
@@ -143,7 +130,9 @@ class TargetModel:
         self.arrive_done = np.full(S, -1, np.int8)  # -1: as the source says
         self.arrive_delta = np.zeros(S)
         self.arrived = np.zeros(S, bool)  # the target has shown what arriving there does
-        self.edges = _Edges(S, source.reach_next.astype(np.int64), pair, slot.astype(np.int32))
+        pair, slot = np.nonzero((self.src_prob > 0).reshape(S * A, -1))  # CSR order: pair, then slot
+        self.edges = _Edges(S, self.src_succ.reshape(S * A, -1)[pair, slot].astype(np.int64), pair,
+                            slot.astype(np.int32))
         self.value, _ = planning.value_iteration(self.arrays, gamma=self.gamma, value0=value)
         self.pinned = np.zeros(S, bool)
         span = float(np.ptp(value[self.visited])) if self.visited.any() else 1.0

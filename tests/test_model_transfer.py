@@ -72,30 +72,10 @@ def test_a_cell_turned_into_a_hole_is_learnt():
     assert all(r == 1.0 for r, _, _ in results[-3:]), results
 
 
-class _WithoutRewards:
-    """Source knowledge as it was before `reach_reward` / `reach_done` (version 1 files)."""
-
-    def __init__(self, source):
-        self._source = source
-
-    def __getattr__(self, name):
-        if name in ("reach_reward", "reach_done"):
-            raise AttributeError(name)
-        return getattr(self._source, name)
-
-
-def test_rewards_read_back_from_the_source_q_plan_the_same():
+def test_the_unpatched_model_is_the_source_model():
     env = gym.make(NAV)
     source = SourceKnowledge.from_model(env, np.random.default_rng(0))
-    with_rewards = make_agent("model_transfer", env, source=source)
-    read_back = make_agent("model_transfer", env, source=_WithoutRewards(source))
+    agent = make_agent("model_transfer", env, source=source)
     standable = source.tried().any(axis=1)
-    assert np.allclose(read_back.value[standable], with_rewards.value[standable], atol=1e-4)
-    assert np.array_equal(read_back.greedy_policy()[standable], source.source_policy[standable])
-    results, _ = _run("model_transfer", 0, 3)  # and with a bench, without the rewards:
-    env = gym.make(NAV)
-    for x, y in BENCH:
-        env.unwrapped.world.place(x, y)
-    agent = make_agent("model_transfer", env, source=_WithoutRewards(source), seed=0)
-    driver = Driver(env, agent, seed=100)
-    assert [driver.run_episode() for _ in range(3)] == results
+    assert np.allclose(agent.value[standable], source.value[standable], atol=1e-4)
+    assert np.array_equal(agent.greedy_policy()[standable], source.source_policy[standable])

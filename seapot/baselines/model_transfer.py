@@ -7,13 +7,8 @@ row is replaced by what the target has shown of that pair (every observation, al
 and the whole model is replanned by warm-started value iteration. Each pair is patched on its
 own: nothing is shared between task slices or between pairs that lead to the same new hole.
 
-Rewards: `reach_reward` / `reach_done` (aligned with `reach_next`) when the source has them;
-otherwise each pair's expected reward is read back from the source's Q and value,
-r(s, a) = Q(s, a) - gamma * sum_k p_k V(s'_k), with no transition ending the episode. That
-reward makes the unpatched model reproduce the source's Q exactly, terminal steps included.
-An outcome is "seen" only with the same `done`, so without `reach_done` every observed end of
-an episode patches its pair: a new hole or hazard must be learnt, and at an unchanged goal the
-patch swaps the read-back reward for the real one, which leaves Q as it was.
+An outcome is "seen" in the source only with the same next state and the same `done`
+(`SourceKnowledge.reach_done`), so a cell that became a hole is learnt as well.
 """
 
 from __future__ import annotations
@@ -57,27 +52,12 @@ class ModelTransferAgent:
     def __init__(self, source, config: ModelTransferConfig = ModelTransferConfig()) -> None:
         self.source, self.config = source, config
         self.policy = np.asarray(source.source_policy, dtype=np.int64)
-        S, A, g = source.n_states, source.n_actions, config.gamma
-        rows = np.diff(source.reach_ptr)
-        pair = np.repeat(np.arange(S * A), rows)
-        slot = np.arange(pair.size) - source.reach_ptr[pair]
-        K = int(rows.max(initial=1))
-        succ = np.repeat(np.arange(S, dtype=np.int32), A * K).reshape(S * A, K)  # padding: self
-        succ[pair, slot] = source.reach_next
-        p_k = source.reach_count / np.bincount(pair, source.reach_count, minlength=S * A)[pair]
-        done = getattr(source, "reach_done", None)
-        done = np.zeros(pair.size, bool) if done is None else np.asarray(done, dtype=bool)
-        self._done = done
-        cont = np.zeros((S * A, K))
-        cont[pair, slot] = np.where(done, 0.0, p_k)
-        reward = getattr(source, "reach_reward", None)
-        with np.errstate(invalid="ignore"):
-            if reward is not None:
-                rsa = np.bincount(pair, p_k * reward, minlength=S * A)
-            else:
-                rsa = source.q.reshape(-1) - g * (cont * source.value[succ]).sum(axis=1)
-        rsa = np.where(rows > 0, rsa, -np.inf)  # a pair the source never tried: not an option
-        succ, cont, rsa = succ.reshape(S, A, K), cont.reshape(S, A, K), rsa.reshape(S, A)
+        S, A = source.n_states, source.n_actions
+        mdp = source.as_mdp()
+        K = mdp.max_successors
+        succ = np.ascontiguousarray(mdp.next_state, dtype=np.int32)
+        cont = mdp.continuation()
+        rsa = np.where(source.tried(), mdp.expected_reward(), -np.inf)  # an untried pair: no option
         self.arrays = PlanningArrays(succ, cont, rsa, backward_order(succ, cont))
         self.value = np.asarray(source.value, dtype=np.float64)
         self.seen = TabularModel(S, A, capacity=K)  # every target observation of every pair
@@ -116,7 +96,7 @@ class ModelTransferAgent:
     def _seen_in_source(self, s: int, a: int, s2: int, done: bool) -> bool:
         p = s * self.source.n_actions + a
         lo, hi = self.source.reach_ptr[p], self.source.reach_ptr[p + 1]
-        return bool(np.any((self.source.reach_next[lo:hi] == s2) & (self._done[lo:hi] == done)))
+        return bool(np.any((self.source.reach_next[lo:hi] == s2) & (self.source.reach_done[lo:hi] == done)))
 
     def _patch(self, s: int, a: int) -> None:
         """Pair (s, a)'s row becomes its empirical distribution in the target."""
