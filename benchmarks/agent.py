@@ -292,7 +292,7 @@ def blocked_table(methods: list[str], seeds: int) -> None:
 def sofa_table(methods: list[str], seeds: int, episodes: int) -> None:
     """(b) Where learning ends: the last episodes and the final policy, exactly."""
     from seapot.experiments.claims import converged
-    from seapot.experiments.runner import final_policy
+    from seapot.harness import final_policy
 
     case = sofa_case()
     source, ref = case.source(), reference(case)

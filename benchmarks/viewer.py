@@ -16,7 +16,6 @@ Run: python benchmarks/viewer.py [--repeats R] [--method seapot] [--speed STEPS_
 from __future__ import annotations
 
 import argparse
-import io
 import os
 import statistics
 import sys

@@ -8,9 +8,8 @@ decision worth explaining has an event type here.
 from __future__ import annotations
 
 import dataclasses
-import json
 from dataclasses import dataclass, field
-from typing import Any, Callable, ClassVar, IO
+from typing import Any, Callable, ClassVar
 
 import numpy as np
 

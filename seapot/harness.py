@@ -1,22 +1,26 @@
-"""Experiment jobs and how they run: seeded, independent, in parallel, resumable.
+"""The one run harness: seeded runs of a method on a scenario, one by one or many in parallel.
 
-A `Job` is one run of one method on one target task: the environment, the source world the
-method's knowledge comes from, the target world it is tested in, the method and its
-parameters, the run index and seed, and the number of episodes. Its `key` is a hash of all
-of that, so a finished job is recognised by its result file (`runs/<key>.json`) and never run
-twice: an interrupted experiment resumes where it stopped, and claims that need the same run
-(claims 1 and 2 share theirs) share it.
+A `Job` is one run of one method on one scenario: the scenario (its tables, as the loader
+reads them), the method and its parameters, the run index and the number of episodes. Its
+`key` is a hash of all of that, so a finished job is recognised by its result file
+(`runs/<key>.json`) and never run twice: an interrupted experiment resumes where it stopped,
+and claims that need the same run (claims 1 and 2 share theirs) share it.
 
-Jobs run in a process pool over the machine's cores by default, or on an existing Dask
-cluster (`scheduler="tcp://host:8786"`, or a `distributed.Client`). Only the parent writes
-results, so remote workers need no shared disk. What every run of an (environment, source)
-needs, the exact source knowledge and Bayesian policy reuse's library, is computed once by the
-parent and cached in `cache/`; a worker that cannot see that folder recomputes it (it is
-deterministic, so the runs come out the same).
+`execute(job)` runs a job through the scenario's `RunSession`, exactly as the viewer steps it,
+and returns a `RunRecord`: per-episode rewards, steps and successes, the changes detected and
+the sub-spaces explored. `seapot run` executes its jobs in-process with listeners on the event
+stream (its events.jsonl); `seapot experiment` hands them to `run_jobs`, which runs them in a
+process pool over the machine's cores by default, or on an existing Dask cluster
+(`scheduler="tcp://host:8786"`, or a `distributed.Client`). Only the parent writes results, so
+remote workers need no shared disk. What every run of a scenario needs, the exact source
+knowledge and Bayesian policy reuse's library, is computed once by the parent and cached in
+`cache/`; a worker that cannot see that folder recomputes it (it is deterministic, so the runs
+come out the same).
 
-Seeds: every random choice of a run comes from `SeedSequence([seed, run, env, target])`, the
-same for every method, so methods are compared on the same start states and slips where they
-act alike (common random numbers) and the same seed gives byte-identical results.
+Seeds come from the scenario (`Scenario.seeds`): every random choice of run r comes from
+`SeedSequence([seed, r, crc32(stream)])`, the same for every method, so methods are compared on
+the same start states and slips where they act alike (common random numbers), and the same
+seed gives byte-identical results.
 """
 
 from __future__ import annotations
@@ -27,123 +31,89 @@ import json
 import os
 import threading
 import time
-import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
 
+from seapot.events import Event, EventBus
 from seapot.exceptions import ConfigError
 
-Cell = tuple[int, int]
-
-
-@dataclass(frozen=True)
-class Variant:
-    """A world: the house with furniture placed on `cells` (and `cleared` cells emptied).
-
-    Attributes:
-        name: short name (reports, seeds).
-        cells: cells that get a `block` (at the agent's height).
-        block: the block placed ("obstacle", "sofa", ...).
-        cleared: cells whose contents are removed (walls opened up).
-        description: what the change is, for the report.
-    """
-
-    name: str
-    cells: tuple[Cell, ...] = ()
-    block: str = "obstacle"
-    cleared: tuple[Cell, ...] = ()
-    description: str = ""
-
-    def apply(self, env: Any) -> Any:
-        world = env.unwrapped.world
-        for x, y in self.cleared:
-            world.remove(int(x), int(y))
-        for x, y in self.cells:
-            world.place(int(x), int(y), self.block)
-        return env
-
-
-@dataclass(frozen=True)
-class EnvSpec:
-    """An environment by Gymnasium id and keyword arguments, with a short name."""
-
-    name: str
-    env_id: str
-    kwargs: tuple[tuple[str, Any], ...] = ()
-
-    def make(self, max_steps: int | None = None, variant: Variant | None = None) -> Any:
-        import gymnasium as gym
-
-        import voxelhome  # noqa: F401  (registers the environments)
-
-        kwargs = dict(self.kwargs)
-        if max_steps is not None:
-            kwargs["max_steps"] = int(max_steps)
-        env = gym.make(self.env_id, **kwargs)
-        return variant.apply(env) if variant is not None else env
-
-
-@dataclass(frozen=True)
-class MethodSpec:
-    """A method of the registry with fixed parameters, under a label for tables and plots."""
-
-    label: str
-    method: str
-    params: tuple[tuple[str, Any], ...] = ()
+FINAL_EPISODES = 10  # "final" measures average this many last episodes of a run (all, if fewer)
 
 
 @dataclass(frozen=True)
 class Job:
-    """One seeded run: `episodes` episodes of `method` in `target`, knowing `source`.
+    """One seeded run: `episodes` episodes of `method` on a scenario's target.
 
     Attributes:
-        env: the environment.
-        source: the world the method's source knowledge is solved in.
-        target: the world the run happens in.
-        method: method and parameters.
+        scenario: the scenario's tables as canonical JSON (what `load_scenario_dict` reads).
+        method: a method of the registry.
+        params: its parameters (None: the scenario's own for its method, none for others).
         run: the run index (0..runs-1).
         episodes: episodes in the run.
-        max_steps: the per-episode step limit (None: the env's own, 10 x its cells).
-        seed: the experiment's base seed.
-        library: extra source worlds for methods that reuse a library (BPR), the source first.
+        stream: names the run's random stream (default: the scenario's name); runs that share
+            it share start states and slips, whatever the method.
+        library: BPR's extra worlds: (name, scenario JSON) whose target worlds are solved.
         evaluate: also score the agent's final policy exactly in the target.
+        path: where the scenario came from (messages, and its default name).
+        base_dir: where its relative paths start (a Malmo mission's; default: the current folder).
     """
 
-    env: EnvSpec
-    source: Variant
-    target: Variant
-    method: MethodSpec
-    run: int
-    episodes: int
-    max_steps: int | None = None
-    seed: int = 0
-    library: tuple[Variant, ...] = ()
+    scenario: str
+    method: str
+    params: tuple[tuple[str, Any], ...] | None = None
+    run: int = 0
+    episodes: int = 1
+    stream: str | None = None
+    library: tuple[tuple[str, str], ...] = ()
     evaluate: bool = False
+    path: str = "<string>"
+    base_dir: str = ""
+
+    @classmethod
+    def of(cls, scenario_data: dict[str, Any], method: str, params: dict[str, Any] | None = None,
+           **kw: Any) -> Job:
+        """A job from a scenario's tables (a dict) and a method's parameters (a dict)."""
+        return cls(canonical(scenario_data), method,
+                   None if params is None else tuple(sorted(params.items())), **kw)
 
     @property
     def key(self) -> str:
         text = json.dumps(dataclasses.asdict(self), sort_keys=True, default=list)
         return hashlib.sha1(text.encode()).hexdigest()[:20]
 
-    def seeds(self) -> tuple[int, int]:
-        """(env seed, agent seed): the same for every method on this env, target and run."""
-        tag = zlib.crc32(f"{self.env.name}/{self.target.name}".encode())
-        env_ss, agent_ss = np.random.SeedSequence([self.seed, self.run, tag]).spawn(2)
-        return int(env_ss.generate_state(1)[0]), int(agent_ss.generate_state(1)[0])
+    def load(self):
+        """The job's `Scenario` (loaded once per process)."""
+        return _scenario(self.scenario, self.path, self.base_dir)
 
     def cost(self) -> float:
         """A rough relative cost, to start long jobs first (state count x learning from scratch)."""
-        scratch = 1.0 if self.method.method in ("seapot", "source", "bpr") else 8.0
-        return _size_hint(self.env) * scratch * self.episodes
+        scratch = 1.0 if self.method in ("seapot", "source", "bpr", "model_transfer") else 8.0
+        return float(self.load().n_states) * scratch * self.episodes
 
 
-def _size_hint(env: EnvSpec) -> float:
-    name = env.env_id.lower()
-    size = 63360.0 if "minecraft" in name else 8000.0 if "household" in name else 2000.0
-    return size / 20.0 if "nav" in name else size
+def canonical(data: Any) -> str:
+    """Scenario tables as one JSON text: equal tables, equal text (and equal job keys)."""
+    return json.dumps(data, sort_keys=True, separators=(",", ":"), default=str)
+
+
+_scenarios: dict[tuple[str, str, str], Any] = {}
+
+
+def _scenario(text: str, path: str = "<string>", base_dir: str = ""):
+    from seapot.scenario import load_scenario_dict
+
+    key = (text, path, base_dir)
+    if key not in _scenarios:
+        _scenarios[key] = load_scenario_dict(json.loads(text), path, base_dir or None)
+    return _scenarios[key]
+
+
+def remember(job: Job, scenario) -> None:
+    """Let `job.load()` in this process return `scenario` (already loaded, its source cached)."""
+    _scenarios[(job.scenario, job.path, job.base_dir)] = scenario
 
 
 # ---- shared, cached artifacts --------------------------------------------------------------
@@ -182,30 +152,39 @@ def _artifact(kind: str, parts: Any, cache_dir: str | None, build: Callable[[], 
 
 
 def source_knowledge(job: Job, cache_dir: str | None = None):
-    """The exact source knowledge of the job's (env, source world), shared by its runs."""
+    """The scenario's exact source knowledge, shared by all its runs (and methods)."""
     from seapot.source import SourceKnowledge
 
-    def build():
-        env = job.env.make(job.max_steps, job.source)
-        return SourceKnowledge.from_model(env, np.random.default_rng(0), metadata={"env": job.env.name})
+    scenario = job.load()
+    parts = ["source", _world_key(scenario, "source"), scenario.seed]
+    return _artifact("source", parts, cache_dir, scenario.source_knowledge, lambda v, path: v.save(path),
+                     SourceKnowledge.load)
 
-    def save(value, path):
-        value.save(path)
 
-    parts = ["source", dataclasses.asdict(job.env), dataclasses.asdict(job.source), job.max_steps]
-    return _artifact("source", parts, cache_dir, build, save, SourceKnowledge.load)
+def _world_key(scenario, which: str) -> list[Any]:
+    """What makes a scenario's source or target env: its world's blocks, the task, the options."""
+    world = scenario.source_world if which == "source" else scenario.target_world
+    voxels = hashlib.sha1(np.ascontiguousarray(world.voxels).tobytes()).hexdigest()
+    return [voxels, list(world.voxels.shape), repr(world.landmarks), scenario.task, scenario.start,
+            scenario.env_options, scenario.source.learn_episodes if which == "source" else None]
+
+
+def _library_worlds(job: Job) -> list[tuple[str, Any]]:
+    """BPR's library: (name, env) for the job's source world, then each library world."""
+    scenario = job.load()
+    worlds = [("source", scenario.make_source_env())]
+    for name, text in job.library:
+        worlds.append((name, _scenario(text).make_env()))
+    return worlds
 
 
 def policy_library(job: Job, cache_dir: str | None = None):
     """BPR's library: the source world and the job's library worlds, solved and cross-scored."""
     from seapot.baselines.library import PolicyLibrary
 
-    worlds = (job.source,) + tuple(v for v in job.library if v != job.source)
-
     def build():
-        tasks = [(v.name, job.env.make(job.max_steps, v)) for v in worlds]
-        horizon = tasks[0][1].unwrapped.max_steps
-        return PolicyLibrary.build(tasks, horizon)
+        tasks = _library_worlds(job)
+        return PolicyLibrary.build(tasks, tasks[0][1].unwrapped.max_steps)
 
     def save(lib, path):
         with open(path, "wb") as f:
@@ -217,7 +196,9 @@ def policy_library(job: Job, cache_dir: str | None = None):
             return PolicyLibrary(tuple(str(n) for n in d["names"]), d["policies"], d["mean"], d["std"],
                                  int(d["horizon"]))
 
-    parts = ["library", dataclasses.asdict(job.env), [dataclasses.asdict(v) for v in worlds], job.max_steps]
+    scenario = job.load()
+    parts = ["library", _world_key(scenario, "source"),
+             [[name, _world_key(_scenario(text), "target")] for name, text in job.library]]
     return _artifact("library", parts, cache_dir, build, save, load)
 
 
@@ -226,10 +207,12 @@ def target_reference(job: Job, cache_dir: str | None = None) -> dict[str, Any]:
     from seapot.baselines.library import start_distribution
     from seapot.mdp import TabularMDP, solve
 
+    scenario = job.load()
+
     def build():
-        env = job.env.make(job.max_steps, job.target)
+        env = scenario.make_env()
         mdp = TabularMDP.from_transition_table(env.unwrapped.transition_table())
-        start = start_distribution(job.env.make(job.max_steps, job.target))
+        start = start_distribution(scenario.make_env())
         return {"start": start, "optimal_policy": solve(mdp).policy, "horizon": np.array(env.unwrapped.max_steps)}
 
     def save(value, path):
@@ -240,9 +223,7 @@ def target_reference(job: Job, cache_dir: str | None = None) -> dict[str, Any]:
         with np.load(path) as d:
             return {k: d[k] for k in d.files}
 
-    parts = ["target", dataclasses.asdict(job.env), dataclasses.asdict(job.target), job.max_steps]
-    ref = _artifact("target", parts, cache_dir, build, save, load)
-    return ref
+    return _artifact("target", ["target", _world_key(scenario, "target")], cache_dir, build, save, load)
 
 
 def score_policy(job: Job, policy: np.ndarray, cache_dir: str | None = None) -> float:
@@ -251,8 +232,7 @@ def score_policy(job: Job, policy: np.ndarray, cache_dir: str | None = None) -> 
     from seapot.mdp import TabularMDP
 
     ref = target_reference(job, cache_dir)
-    env = job.env.make(job.max_steps, job.target)
-    mdp = TabularMDP.from_transition_table(env.unwrapped.transition_table())
+    mdp = TabularMDP.from_transition_table(job.load().make_env().unwrapped.transition_table())
     return return_moments(mdp, policy, ref["start"], int(ref["horizon"]))[0]
 
 
@@ -270,14 +250,91 @@ def prepare(jobs: Iterable[Job], cache_dir: str | None) -> None:
 def _uses_source(job: Job) -> bool:
     from seapot.registry import get_method
 
-    return get_method(job.method.method).uses_source
+    return get_method(job.method).uses_source
 
 
 def _uses_library(job: Job) -> bool:
-    return job.method.method == "bpr"
+    return job.method == "bpr"
 
 
-# ---- one job -------------------------------------------------------------------------------
+# ---- one run -------------------------------------------------------------------------------
+
+
+@dataclass
+class RunRecord:
+    """What one run of one method did (the per-episode lists have one entry per episode)."""
+
+    method: str
+    run: int
+    rewards: list[float] = field(default_factory=list)
+    steps: list[int] = field(default_factory=list)
+    successes: list[bool] = field(default_factory=list)
+    changes: list[dict[str, Any]] = field(default_factory=list)  # non-active ChangeDetected
+    exploration_steps: int = 0
+    explores: bool = False  # the method reports sub-space exploration at all
+    subspaces: int = 0
+    goals_outside_frontier: int = 0
+    steps_outside_subspace: int = 0
+    applied_events: dict[int, int] = field(default_factory=dict)  # event index -> global step applied
+    waited: int = 0  # steps scripted events were held back (the agent stood on the cell)
+    skipped: list[str] = field(default_factory=list)
+    final_policy_return: float | None = None  # the final policy's exact expected return
+    seconds: float = 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        d["rewards"] = [round(x, 6) for x in self.rewards]
+        d["changes"] = [{**c, "cell": list(c["cell"])} for c in self.changes]
+        d["applied_events"] = {str(k): v for k, v in self.applied_events.items()}
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> RunRecord:
+        names = {f.name for f in dataclasses.fields(cls)}
+        r = cls(**{k: v for k, v in d.items() if k in names})
+        r.changes = [{**c, "cell": tuple(c["cell"])} for c in r.changes]
+        r.applied_events = {int(k): v for k, v in r.applied_events.items()}
+        return r
+
+
+class Collector:
+    """Listens to one run's event stream and fills its `RunRecord`."""
+
+    def __init__(self, record: RunRecord, env) -> None:
+        self.record, self.env = record, env.unwrapped
+        self.t = 0  # steps taken in the run
+        self.subspaces: dict[int, set[int]] = {}  # closure | frontier, grown
+
+    def __call__(self, e: Event) -> None:
+        r, kind = self.record, e.kind
+        if kind == "step":
+            self.t += 1
+        elif kind == "episode_end":
+            r.rewards.append(float(e.total_reward))
+            r.steps.append(int(e.step))
+            r.successes.append(bool(e.success))
+        elif kind == "change_detected" and e.signal != "active":
+            x, y = (int(v) for v in self.env.state_cells(np.array([e.state]))[0])
+            r.changes.append({"t": self.t + 1, "episode": e.episode, "state": int(e.state), "cell": (x, y),
+                              "signal": e.signal})
+        elif kind == "subspace_extracted":
+            r.explores = True
+            r.subspaces += 1
+            self.subspaces[e.subspace_id] = set(e.closure) | set(e.frontier)
+            if not set(e.local_goals) <= set(e.frontier):
+                r.goals_outside_frontier += 1
+        elif kind == "exploration_step":
+            r.explores = True
+            r.exploration_steps += 1
+            inside = self.subspaces.setdefault(e.subspace_id, set())
+            if e.state not in inside:
+                r.steps_outside_subspace += 1
+            inside.add(e.next_state)  # ground found while exploring joins the sub-space
+        elif kind == "scenario_event":
+            r.applied_events[e.index] = self.t
+            r.waited += e.waited
+            if e.skipped:
+                r.skipped.append(f"events[{e.index}]: {e.skipped}")
 
 
 def final_policy(agent: Any) -> np.ndarray | None:
@@ -292,36 +349,48 @@ def final_policy(agent: Any) -> np.ndarray | None:
     return None if policy is None else np.asarray(policy, dtype=np.int64)
 
 
-def run_job(job: Job, cache_dir: str | None = None) -> dict[str, Any]:
-    """Run one job; returns its per-episode results (and the final policy's exact score)."""
-    from seapot.driver import Driver
-    from seapot.registry import make_agent
+def execute(job: Job, cache_dir: str | None = None, *, scenario=None,
+            listeners: Sequence[Callable[[Event], None]] = (), on_episode: Callable[[], None] | None = None
+            ) -> RunRecord:
+    """Run one job through its scenario's `RunSession`; returns what the run did.
 
+    Args:
+        job: the run.
+        cache_dir: where shared artifacts (source knowledge, BPR's library) are cached.
+        scenario: the job's scenario, already loaded (default: `job.load()`).
+        listeners: more listeners on the run's event stream (e.g. an event log).
+        on_episode: called after each episode (progress bars).
+    """
     t0 = time.perf_counter()
-    env = job.env.make(job.max_steps, job.target)
+    scenario = scenario if scenario is not None else job.load()
     source = None
     if _uses_library(job):
         source = policy_library(job, cache_dir)
     elif _uses_source(job):
-        source = source_knowledge(job, cache_dir)
-    env_seed, agent_seed = job.seeds()
-    agent = make_agent(job.method.method, env, source=source, rng=np.random.default_rng(agent_seed),
-                       **dict(job.method.params))
-    driver = Driver(env, agent, seed=env_seed)
-    rewards, steps, success = [], [], []
+        source = source_knowledge(job, cache_dir) if cache_dir is not None else scenario.source_knowledge()
+    bus = EventBus()
+    params = None if job.params is None else dict(job.params)
+    session = scenario.start_run(job.method, params, run=job.run, bus=bus, source=source, stream=job.stream)
+    record = RunRecord(job.method, job.run)
+    bus.subscribe(Collector(record, session.env))
+    for listener in listeners:
+        bus.subscribe(listener)
     for _ in range(job.episodes):
-        total, n, done = driver.run_episode()
-        rewards.append(float(total))
-        steps.append(int(n))
-        success.append(bool(done))
-    out: dict[str, Any] = {"key": job.key, "rewards": rewards, "steps": steps, "success": success,
-                           "final_policy_return": None}
+        session.run_episode()
+        if on_episode is not None:
+            on_episode()
+    record.explores = record.explores or hasattr(session.agent, "exploration_steps")
     if job.evaluate:
-        policy = final_policy(agent)
+        policy = final_policy(session.agent)
         if policy is not None:
-            out["final_policy_return"] = score_policy(job, policy, cache_dir)
-    out["seconds"] = time.perf_counter() - t0
-    return out
+            record.final_policy_return = score_policy(job, policy, cache_dir)
+    record.seconds = time.perf_counter() - t0
+    return record
+
+
+def run_job(job: Job, cache_dir: str | None = None) -> dict[str, Any]:
+    """`execute` for a worker process: the record as plain data, with the job's key."""
+    return {"key": job.key, **execute(job, cache_dir).to_dict()}
 
 
 # ---- many jobs -----------------------------------------------------------------------------

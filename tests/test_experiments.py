@@ -9,16 +9,16 @@ import numpy as np
 import pytest
 
 from seapot.cli import main
-from seapot.experiments.claims import CLAIMS, SOURCE, TASKS, Options
-from seapot.experiments.runner import EnvSpec, Job, MethodSpec, run_jobs
+from seapot.experiments.claims import CLAIMS, TASKS, Arm, MethodSpec, Options
 from seapot.experiments.report import CSV_COLUMNS
+from seapot.harness import run_jobs
 
 TINY = ["--runs", "2", "--episodes", "3", "--no-progress"]
-NAV = EnvSpec("taxi-nav", "voxelhome/TaxiNav-v0")
 
 
 def _jobs(runs=2, episodes=3, methods=("seapot", "rmax", "dyna-q")):
-    return [Job(NAV, SOURCE, TASKS[0], MethodSpec(m, m), run, episodes) for m in methods for run in range(runs)]
+    opt = Options(runs=runs, episodes=episodes)
+    return [job for m in methods for job in Arm("taxi-nav", TASKS[0], MethodSpec(m, m)).jobs(opt)]
 
 
 def test_experiment_writes_csv_summary_figure_and_report(tmp_path, capsys):
@@ -72,8 +72,9 @@ def test_process_pool_matches_one_process(tmp_path):
 
 def test_methods_share_seeds_and_runs_differ():
     a, b = _jobs(methods=("seapot", "rmax"))[0], _jobs(methods=("seapot", "rmax"))[2]
-    assert a.method != b.method and a.run == b.run and a.seeds() == b.seeds()
-    assert _jobs()[0].seeds() != _jobs()[1].seeds()
+    seeds = [j.load().seeds(j.run, j.stream) for j in (a, b, _jobs()[1])]
+    assert a.method != b.method and a.run == b.run and seeds[0] == seeds[1]
+    assert seeds[0] != seeds[2]
 
 
 def test_dask_local_cluster_runs_the_same_jobs(tmp_path):

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from seapot.cli import main
-from seapot.runner import run_scenario
+from seapot.scenario.runner import run_scenario
 from seapot.scenario import load_scenario
 
 FILES = sorted((Path(__file__).resolve().parent.parent / "scenarios").glob("*.toml"))

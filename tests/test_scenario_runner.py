@@ -8,7 +8,7 @@ import textwrap
 import pytest
 
 from seapot.cli import main
-from seapot.runner import run_scenario
+from seapot.scenario.runner import run_scenario
 from seapot.scenario import load_scenario
 
 TAXI = """

@@ -172,26 +172,24 @@ def test_raycast_agrees_with_dense_sampling_along_random_rays():
 # -- methods ---------------------------------------------------------------------------------
 
 
-def test_default_factory_makes_every_registered_method_and_passes_slider_params():
-    import gymnasium as gym
+def test_every_registered_method_starts_in_the_viewer_and_gets_only_its_slider_params():
+    from seapot.events import EventBus
+    from web.methods import method_names
 
-    from web.methods import default_agent_factory, method_names
-
-    env = gym.make("voxelhome/House-v0", house="taxi", task={"kind": "navigate", "goal": "blue"},
-                   disable_env_checker=True)
+    scenario = resolve_scenario("voxelhome/TaxiNav-v0")
     assert {"seapot", "source", "rmax"} <= set(method_names())
+    sliders = {"n": 4, "active_epsilon": 0.05}
     for name in method_names():
-        agent = default_agent_factory(env, name, {"n": 4, "active_epsilon": 0.05, "seed": 1})
+        agent = scenario.start(name, sliders, EventBus()).agent
         assert hasattr(agent, "act") and hasattr(agent, "observe")
-    seapot = default_agent_factory(env, "seapot", {"n": 4, "active_epsilon": 0.05, "seed": 1})
+    seapot = scenario.start("seapot", sliders, EventBus()).agent
     assert seapot.config.n == 4 and seapot.config.active_epsilon == 0.05
     # The sliders' active_epsilon is SEAPoT's; a baseline keeps its own epsilon-greedy rate.
-    ppr = default_agent_factory(env, "ppr", {"n": 4, "active_epsilon": 0.0, "seed": 1})
-    assert ppr.config.epsilon == 0.1
+    assert scenario.start("ppr", {"n": 4, "active_epsilon": 0.0}, EventBus()).agent.config.epsilon == 0.1
     with pytest.raises(ConfigError, match="unknown method"):
-        default_agent_factory(env, "nope", {})
+        scenario.start("nope", {}, EventBus())
     with pytest.raises(ConfigError):  # a real parameter typo still fails
-        default_agent_factory(env, "seapot", {"nn": 3})
+        scenario.start("seapot", {"nn": 3}, EventBus())
 
 
 # -- scene layers from events --------------------------------------------------------------------
@@ -370,11 +368,12 @@ def test_an_injected_factory_makes_the_agent_and_its_change_probability_is_plott
     with ViewerApp(resolve_scenario("household-nav", method="probe"), agent_factory=factory, shadows=False,
                    playing=False) as app:
         app.start(port=0)
-        app.step(8)  # two full turns: each of the four states visited three times
+        app.step(12)  # turning on the spot (a turn slips 20% of the time): the four states come back
         assert made[0][0] == "probe" and made[0][1]["n"] == 3
         state = app.driver.state
         series = list(app._history[state])
-        assert [v for v, _, _ in series] == [0, 1, 2] and all(p == 0.25 for _, _, p in series)
+        assert len(series) >= 2 and [v for v, _, _ in series] == list(range(len(series)))
+        assert all(p == 0.25 for _, _, p in series)
         readings = [r for _, r, _ in series[1:]]
         assert all(np.isfinite(readings))  # the distance sensor's readings in that state
         assert app.watched_state() == state
@@ -463,7 +462,8 @@ def test_a_scenario_file_runs_its_target_world_source_and_scripted_edits(tmp_pat
 
 def test_scenario_names_resolve_and_unknown_ones_say_what_is_accepted():
     assert resolve_scenario(None).name == "household"
-    assert resolve_scenario("voxelhome/TaxiNav-v0").env_id == "voxelhome/TaxiNav-v0"
+    nav = resolve_scenario("voxelhome/TaxiNav-v0")
+    assert nav.name == "voxelhome/TaxiNav-v0" and nav.file.task == {"kind": "navigate", "goal": "blue"}
     assert resolve_scenario("minecraft", method="source", params={"n": 3}).params["n"] == 3
     with pytest.raises(ConfigError, match="household"):
         resolve_scenario("atlantis")

@@ -1,7 +1,8 @@
 """The live viewer: a viser server that runs an agent in a voxel house and lets people edit it.
 
-`ViewerApp` owns the server, the env, a `Driver` and an agent made by an injected
-`agent_factory(env, method, params)`, so new methods plug in without touching this file. A
+`ViewerApp` owns the server, the env, a `Driver` and an agent, all made by the scenario's run
+(`web.scenarios`: as `seapot run` makes them), so new methods plug in without touching this
+file; tests may inject an `agent_factory(env, method, params)`. A
 background thread steps the driver while playing; GUI callbacks and clicks run on viser's
 thread pool. Two locks keep them apart, always taken in this order: `run_lock` (the current
 env / agent / driver, swapped on a restart) and then `world.lock` (the voxels). A click is
@@ -39,18 +40,15 @@ from seapot.events import (
     Event,
     EventBus,
     ExplorationStep,
-    LocalPolicySolved,
-    PolicyComposed,
     StepTaken,
-    SubspaceExtracted,
 )
 from seapot.exceptions import ConfigError
 from voxelhome.blocks import AIR, BLOCKS, OBSTACLE
 from voxelhome.errors import WorldEditError
 from voxelhome.world import FEET
-from web.methods import AgentFactory, default_agent_factory, method_names
+from web.methods import AgentFactory, method_names
 from web.raycast import raycast
-from web.scenarios import BUILTIN, ViewerScenario, resolve_scenario, scenario_files
+from web.scenarios import ViewerScenario, house_scenarios, resolve_scenario, scenario_files
 from web.scene import HouseScene, LayerToggles
 
 HISTORY_CAP = 400  # readings kept per state for the change plot
@@ -103,7 +101,8 @@ class ViewerApp:
 
     Args:
         scenario: what to run first (see `web.scenarios`).
-        agent_factory: `(env, method, params) -> Agent`; the default knows `web.methods`.
+        agent_factory: `(env, method, params) -> Agent`; by default the scenario makes the agent
+            through the registry, as `seapot run` does.
         shadows: let the lights cast shadows (slow in software WebGL; tests turn them off).
         speed: agent steps per second while playing.
         playing: start playing at once.
@@ -112,7 +111,7 @@ class ViewerApp:
     def __init__(
         self,
         scenario: ViewerScenario | None = None,
-        agent_factory: AgentFactory = default_agent_factory,
+        agent_factory: AgentFactory | None = None,
         shadows: bool = True,
         speed: float = 6.0,
         playing: bool = True,
@@ -504,8 +503,8 @@ class ViewerApp:
         g["watch"].on_update(lambda _: self._mark_plots())
 
     def _scenario_choices(self) -> dict[str, str]:
-        """Menu label -> what `resolve_scenario` takes: the built-ins, then scenarios/*.toml."""
-        choices = {name: name for name in BUILTIN}
+        """Menu label -> what `resolve_scenario` takes: the houses as built, then scenarios/*.toml."""
+        choices = {name: name for name in house_scenarios()}
         for path in scenario_files():
             choices[f"file: {Path(path).name}"] = path
         label = self._label(self.scenario)
@@ -515,7 +514,7 @@ class ViewerApp:
 
     @staticmethod
     def _label(scenario: ViewerScenario) -> str:
-        return f"file: {Path(scenario.name).name}" if scenario.file is not None else scenario.name
+        return f"file: {Path(scenario.name).name}" if scenario.name.endswith(".toml") else scenario.name
 
     def _restart_from_gui(self, scenario, method, params) -> None:
         try:

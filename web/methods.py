@@ -1,9 +1,9 @@
 """Which agents the viewer can run, by method name, and how to make one for an env.
 
-The viewer never builds an agent itself: it calls an `AgentFactory(env, method, params)`. The
-default factory asks the library's registry (`seapot.registry`: SEAPoT, R-MAX without
-transfer, the source policy, the baselines, and whatever registers there later), so a new
-method needs no change here; a caller may also pass its own factory to `ViewerApp`.
+The viewer never builds an agent itself: a scenario's run makes it through the library's
+registry (`seapot.registry`: SEAPoT, R-MAX without transfer, the source policy, the baselines,
+and whatever registers there later), so a new method needs no change here; a caller may also
+pass its own `AgentFactory(env, method, params)` to `ViewerApp`.
 
 The viewer's sliders set SEAPoT's `n` (closure steps) and `active_epsilon` (active
 exploration); a method without such a parameter does not get it, and keeps its documented
@@ -38,12 +38,3 @@ def method_params(method: str, params: dict) -> dict:
     """`params` without `seed`, and without the slider parameters `method` does not have."""
     fields = {f.name for f in dataclasses.fields(registry.get_method(method).params_class)}
     return {k: v for k, v in params.items() if k != "seed" and (k not in SLIDER_PARAMS or k in fields)}
-
-
-def default_agent_factory(env, method: str, params: dict):
-    """Make the agent of `method` for `env` with `params` (n, active_epsilon, seed, ...).
-
-    Raises:
-        ConfigError: an unknown method or parameter, naming the known ones.
-    """
-    return registry.make_agent(method, env, seed=int(params.get("seed", 0)), **method_params(method, params))

@@ -47,7 +47,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from seapot.experiments import report
     from seapot.experiments.claims import CLAIMS, Options, collect, get_claim
-    from seapot.experiments.runner import default_workers, make_pool, run_jobs
+    from seapot.harness import default_workers, make_pool, run_jobs
 
     names = list(CLAIMS) if args.name == "all" else [get_claim(args.name).name]
     runs = args.runs if args.runs is not None else (QUICK["runs"] if args.quick else 20)

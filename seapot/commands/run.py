@@ -29,7 +29,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from seapot.exceptions import ConfigError
-    from seapot.runner import run_scenario
+    from seapot.scenario.runner import run_scenario
     from seapot.scenario import load_scenario
 
     overrides = list(args.overrides)

@@ -26,15 +26,74 @@ from typing import Any, Callable
 import numpy as np
 
 from seapot.exceptions import ConfigError
-from seapot.experiments.runner import EnvSpec, Job, MethodSpec, Variant
 from seapot.experiments.stats import mean_ci, paired_diff_ci, ratio_ci
+from seapot.harness import Job, canonical
 
-ENVS = {
-    "taxi": EnvSpec("taxi", "voxelhome/Taxi-v0"),
-    "household": EnvSpec("household", "voxelhome/Household-v0"),
-    "minecraft": EnvSpec("minecraft", "voxelhome/Minecraft-v0"),
-    "taxi-nav": EnvSpec("taxi-nav", "voxelhome/TaxiNav-v0"),
+Cell = tuple[int, int]
+
+# The environments as scenarios: a built-in house and its task (random starts, as the paper's).
+ENVS: dict[str, dict[str, Any]] = {
+    "taxi": {"world": {"house": "taxi"}, "task": {"kind": "pick_and_place"}},
+    "household": {"world": {"house": "household"}, "task": {"kind": "pick_and_place"}},
+    "minecraft": {"world": {"house": "minecraft"}, "task": {"kind": "pick_and_place"}},
+    "taxi-nav": {"world": {"house": "taxi"}, "task": {"kind": "navigate", "goal": "blue"}},
 }
+
+
+@dataclass(frozen=True)
+class Variant:
+    """A world: the house with furniture placed on `cells` (and `cleared` cells emptied).
+
+    Attributes:
+        name: short name (reports, seeds).
+        cells: cells that get a `block` (at the agent's height).
+        block: the block placed ("obstacle", "sofa", ...).
+        cleared: cells whose contents are removed (walls opened up).
+        description: what the change is, for the report.
+    """
+
+    name: str
+    cells: tuple[Cell, ...] = ()
+    block: str = "obstacle"
+    cleared: tuple[Cell, ...] = ()
+    description: str = ""
+
+    def edits(self) -> dict[str, Any]:
+        """The variant as a scenario's [target] (or [source]) table."""
+        out: dict[str, Any] = {}
+        if self.cleared:
+            out["remove"] = [list(c) for c in self.cleared]
+        if self.cells:
+            out["add"], out["block"] = [list(c) for c in self.cells], self.block
+        return out
+
+
+@dataclass(frozen=True)
+class MethodSpec:
+    """A method of the registry with fixed parameters, under a label for tables and plots."""
+
+    label: str
+    method: str
+    params: tuple[tuple[str, Any], ...] = ()
+
+
+def scenario(env: str, target: Variant, opt: Options, source: Variant | None = None) -> dict[str, Any]:
+    """The scenario of one environment and target: its house and task, plus the target's edits."""
+    base = ENVS[env]
+    limit = opt.max_steps if opt.max_steps is not None else EPISODE_LIMITS.get(env)
+    task = {**base["task"], **({"max_steps": int(limit)} if limit is not None else {})}
+    out = {"name": f"{env}-{target.name}", "world": dict(base["world"]), "task": task,
+           "agent": {"seed": int(opt.seed)}, "target": target.edits()}
+    if source is not None and source.edits():
+        out["source"] = source.edits()
+    return out
+
+
+def make_env(env: str, world: Variant, opt: Options):
+    """A fresh env of `env` whose world is `world` (the scenario's target)."""
+    from seapot.harness import _scenario
+
+    return _scenario(canonical(scenario(env, world, opt))).make_env()
 STATES = {"taxi": 2000, "household": 8000, "minecraft": 63360, "taxi-nav": 100}
 
 SOURCE = Variant("T1", description="the house as built (the source task)")
@@ -92,9 +151,13 @@ class Arm:
     library: tuple[Variant, ...] = ()
 
     def jobs(self, opt: Options) -> list[Job]:
-        limit = opt.max_steps if opt.max_steps is not None else EPISODE_LIMITS.get(self.env)
-        return [Job(ENVS[self.env], SOURCE, self.target, self.method, run, opt.episodes, limit,
-                    opt.seed, self.library, self.evaluate) for run in range(opt.runs)]
+        text = canonical(scenario(self.env, self.target, opt))
+        library = tuple((v.name, canonical(scenario(self.env, v, opt))) for v in self.library if v != SOURCE)
+        # The stream is named after the environment and target, so every method meets the same
+        # starts and slips on it (and the seeds are those these experiments always had).
+        return [Job(text, self.method.method, tuple(self.method.params), run, opt.episodes,
+                    stream=f"{self.env}/{self.target.name}", library=library, evaluate=self.evaluate)
+                for run in range(opt.runs)]
 
 
 @dataclass
@@ -159,7 +222,7 @@ class ClaimData:
 def collect(claim: Claim, opt: Options, results: dict[str, dict[str, Any]],
             cache_dir: str | None = None) -> ClaimData:
     """Gather a claim's stored results into arrays, plus optimal returns and task differences."""
-    from seapot.experiments.runner import target_reference, score_policy
+    from seapot.harness import score_policy, target_reference
 
     arms, optimal, delta = [], {}, {}
     for arm in claim.all_arms(opt):
@@ -167,7 +230,7 @@ def collect(claim: Claim, opt: Options, results: dict[str, dict[str, Any]],
         recs = [results[j.key] for j in jobs]
         fin = np.array([np.nan if r.get("final_policy_return") is None else r["final_policy_return"] for r in recs])
         arms.append(ArmResult(arm, np.array([r["rewards"] for r in recs]), np.array([r["steps"] for r in recs]),
-                              np.array([r["success"] for r in recs]), fin))
+                              np.array([r["successes"] for r in recs]), fin))
         key = (arm.env, arm.target.name)
         if key not in optimal:
             job = jobs[0]
@@ -180,8 +243,9 @@ def collect(claim: Claim, opt: Options, results: dict[str, dict[str, Any]],
 def _delta(job: Job) -> int:
     from seapot.task_difference import task_difference
 
-    src = job.env.make(job.max_steps, job.source).unwrapped.transition_table()
-    tgt = job.env.make(job.max_steps, job.target).unwrapped.transition_table()
+    scenario = job.load()
+    src = scenario.make_source_env().unwrapped.transition_table()
+    tgt = scenario.make_env().unwrapped.transition_table()
     return task_difference(src, tgt).delta
 
 

@@ -73,13 +73,9 @@ def claim_summary(data: ClaimData, analysis: dict[str, Any], timing: dict[str, A
 
 
 def _limit(env: str, o) -> int:
-    from seapot.experiments.claims import ENVS, EPISODE_LIMITS
+    from seapot.experiments.claims import SOURCE, make_env
 
-    if o.max_steps is not None:
-        return int(o.max_steps)
-    if env in EPISODE_LIMITS:
-        return int(EPISODE_LIMITS[env])
-    return int(ENVS[env].make().unwrapped.max_steps)
+    return int(make_env(env, SOURCE, o).unwrapped.max_steps)
 
 
 def code_version() -> str:
@@ -220,13 +216,12 @@ def plot_claim(data: ClaimData, analysis: dict[str, Any], path: Path) -> None:
 
 def _plot_spikes(ax, data: ClaimData, env: str) -> None:
     """Figure 6's view: where (enumerated state-action pairs) each target differs from T1."""
-    from seapot.experiments.claims import ENVS, SOURCE
+    from seapot.experiments.claims import SOURCE, make_env
     from seapot.task_difference import task_difference
 
-    spec = ENVS[env]
-    src = spec.make(data.options.max_steps, SOURCE).unwrapped.transition_table()
+    src = make_env(env, SOURCE, data.options).unwrapped.transition_table()
     for i, t in enumerate(sorted(TASKS, key=lambda v: data.delta[(env, v.name)])):
-        d = task_difference(src, spec.make(data.options.max_steps, t).unwrapped.transition_table())
+        d = task_difference(src, make_env(env, t, data.options).unwrapped.transition_table())
         jsd = np.nan_to_num(d.jsd, nan=0.0).ravel()
         ax.plot(np.arange(jsd.size), jsd * 0.8 + i, lw=0.8, color=f"C{i + 2}")
         ax.text(jsd.size * 1.01, i, f"{t.name}\nDelta={d.delta}", va="bottom", fontsize=8)

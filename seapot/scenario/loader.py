@@ -8,6 +8,7 @@ run could meet a problem. The format itself is documented in docs/scenarios.md.
 
 from __future__ import annotations
 
+import copy
 import os
 import re
 import textwrap
@@ -15,7 +16,6 @@ import warnings
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 
 from seapot.change import SIGNALS
 from seapot.scenario.reader import apply_override, parse_toml, read_text
@@ -86,10 +86,13 @@ def load_scenario_text(text: str, path: str = "<string>", base_dir: str | os.Pat
 
 def load_scenario_dict(data: Any, path: str = "<string>", base_dir: str | os.PathLike | None = None) -> Scenario:
     """A scenario from parsed TOML (a dict as `tomllib` returns it)."""
+    base = Path(base_dir) if base_dir is not None else Path.cwd()
     try:
-        return _Loader(data, path, Path(base_dir) if base_dir is not None else Path.cwd()).load()
+        scenario = _Loader(data, path, base).load()
     except RecursionError:
         raise ScenarioError(path, "", "nested too deeply") from None
+    scenario.tables, scenario.base_dir = copy.deepcopy(data), base
+    return scenario
 
 
 class _Loader:

@@ -2,8 +2,8 @@
 
 `run_scenario(scenario)` runs every method of the scenario (its own, the compared ones, and
 "rmax" for one episode when a jump start is checked) for the configured runs and episodes,
-each run on a fresh target through a `RunSession` (so scripted events apply exactly as in the
-viewer). Every event goes to `events.jsonl`, tagged with its method and run; the measures and
+each run a `seapot.harness.Job` executed on a fresh target through a `RunSession` (so scripted
+events apply exactly as in the viewer, and seeds are those of `seapot experiment`). Every event goes to `events.jsonl`, tagged with its method and run; the measures and
 the checks go to `results.json` and a table to `summary.txt`. With the same seed the files are
 the same, byte for byte (no wall-clock times in them).
 """
@@ -12,77 +12,15 @@ from __future__ import annotations
 
 import json
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
 
 import numpy as np
 
-from seapot.events import Event, EventBus
+from seapot.events import Event
+from seapot.harness import FINAL_EPISODES, RunRecord, execute
 from seapot.scenario.spec import METRICS, Bound, ChangeCheck, Scenario
-
-FINAL_EPISODES = 5  # final_reward averages this many last episodes of a run
-
-
-@dataclass
-class RunRecord:
-    """What one run of one method did."""
-
-    method: str
-    run: int
-    rewards: list[float] = field(default_factory=list)
-    steps: list[int] = field(default_factory=list)
-    successes: list[bool] = field(default_factory=list)
-    changes: list[dict[str, Any]] = field(default_factory=list)  # non-active ChangeDetected
-    exploration_steps: int = 0
-    explores: bool = False  # the method reports sub-space exploration at all
-    subspaces: int = 0
-    goals_outside_frontier: int = 0
-    steps_outside_subspace: int = 0
-    applied_events: dict[int, int] = field(default_factory=dict)  # event index -> global step applied
-    waited: int = 0  # steps scripted events were held back (the agent stood on the cell)
-    skipped: list[str] = field(default_factory=list)
-
-
-class _Collector:
-    """Listens to one run's bus: counts, and remembers what the checks need."""
-
-    def __init__(self, record: RunRecord, env) -> None:
-        self.record, self.env = record, env.unwrapped
-        self.t = 0  # steps taken in the run
-        self.subspaces: dict[int, set[int]] = {}  # closure | frontier, grown
-
-    def __call__(self, e: Event) -> None:
-        r, kind = self.record, e.kind
-        if kind == "step":
-            self.t += 1
-        elif kind == "episode_end":
-            r.rewards.append(float(e.total_reward))
-            r.steps.append(int(e.step))
-            r.successes.append(bool(e.success))
-        elif kind == "change_detected" and e.signal != "active":
-            x, y = (int(v) for v in self.env.state_cells(np.array([e.state]))[0])
-            r.changes.append({"t": self.t + 1, "episode": e.episode, "state": int(e.state), "cell": (x, y),
-                              "signal": e.signal})
-        elif kind == "subspace_extracted":
-            r.explores = True
-            r.subspaces += 1
-            self.subspaces[e.subspace_id] = set(e.closure) | set(e.frontier)
-            if not set(e.local_goals) <= set(e.frontier):
-                r.goals_outside_frontier += 1
-        elif kind == "exploration_step":
-            r.explores = True
-            r.exploration_steps += 1
-            inside = self.subspaces.setdefault(e.subspace_id, set())
-            if e.state not in inside:
-                r.steps_outside_subspace += 1
-            inside.add(e.next_state)  # ground found while exploring joins the sub-space
-        elif kind == "scenario_event":
-            r.applied_events[e.index] = self.t
-            r.waited += e.waited
-            if e.skipped:
-                r.skipped.append(f"events[{e.index}]: {e.skipped}")
-
 
 class _EventLog:
     """Writes each event as one JSON line, tagged with method and run."""
@@ -230,17 +168,12 @@ def _uses_source(method: str) -> bool:
 
 
 def _one_run(scenario: Scenario, method: str, run: int, episodes: int, log, bar) -> RunRecord:
-    bus = EventBus()
-    record = RunRecord(method, run)
-    session = scenario.start_run(method, run=run, bus=bus)
-    bus.subscribe(_Collector(record, session.env))
-    bus.subscribe(_EventLog(log, method, run))
-    for _ in range(episodes):
-        session.run_episode()
+    def tick() -> None:
         bar.set_postfix_str(f"{method} run {run}", refresh=False)
         bar.update(1)
-    record.explores = record.explores or hasattr(session.agent, "exploration_steps")
-    return record
+
+    job = scenario.job(method, None, run, episodes)
+    return execute(job, scenario=scenario, listeners=[_EventLog(log, method, run)], on_episode=tick)
 
 
 def method_metrics(records: list[RunRecord], baseline: list[RunRecord] | None) -> dict[str, float | None]:
@@ -315,11 +248,9 @@ def _change(c: ChangeCheck, records: list[RunRecord]) -> CheckResult:
 
 
 def _record_dict(r: RunRecord) -> dict[str, Any]:
-    return {"run": r.run, "rewards": [round(x, 6) for x in r.rewards], "steps": r.steps,
-            "successes": r.successes, "changes": [{**c, "cell": list(c["cell"])} for c in r.changes],
-            "exploration_steps": r.exploration_steps, "subspaces": r.subspaces,
-            "applied_events": {str(k): v for k, v in r.applied_events.items()}, "waited": r.waited,
-            "skipped": r.skipped}
+    d = r.to_dict()
+    return {k: d[k] for k in ("run", "rewards", "steps", "successes", "changes", "exploration_steps",
+                              "subspaces", "applied_events", "waited", "skipped")}
 
 
 def _round(d: dict[str, float | None]) -> dict[str, float | None]:

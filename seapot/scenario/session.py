@@ -153,12 +153,16 @@ class RunSession:
     """
 
     def __init__(self, scenario: Scenario, method: str, params: dict[str, Any] | None, run: int,
-                 bus: EventBus | None) -> None:
+                 bus: EventBus | None, source=None, stream: str | None = None, make_agent=None) -> None:
         self.scenario, self.method, self.run = scenario, method, run
         self.bus = bus if bus is not None else EventBus()
         self.env = scenario.make_env()
-        self.agent = scenario.make_agent(self.env, method, params, run=run, bus=self.bus)
-        self.driver = Driver(self.env, self.agent, bus=self.bus, seed=scenario.env_seed(run))
+        if make_agent is not None:  # someone else's agent (the viewer's injected factory)
+            self.agent = make_agent(self.env)
+        else:
+            self.agent = scenario.make_agent(self.env, method, params, run=run, bus=self.bus, source=source,
+                                             stream=stream)
+        self.driver = Driver(self.env, self.agent, bus=self.bus, seed=scenario.seeds(run, stream)[0])
         self.schedule = EventSchedule(scenario.events, self.bus)
 
     def step(self):

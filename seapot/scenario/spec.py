@@ -10,6 +10,7 @@ the viewer both run a scenario through a `RunSession`, so they see the same run.
 from __future__ import annotations
 
 import dataclasses
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
@@ -23,13 +24,12 @@ METRICS: dict[str, str] = {
     "success_rate": "fraction of episodes that reached the goal (all runs)",
     "mean_reward": "mean episode reward (all episodes of all runs)",
     "first_reward": "mean over runs of the first episode's reward",
-    "final_reward": "mean reward of the last 5 episodes of each run (all, if fewer), mean over runs",
+    "final_reward": "mean reward of the last 10 episodes of each run (all, if fewer), mean over runs",
     "jump_start": "first_reward minus that of no transfer (rmax) on the same target",
     "changes_detected": "change signals per run (mean over runs; active exploration not counted)",
     "exploration_steps": "steps spent exploring sub-spaces per run (mean over runs)",
     "mean_steps": "mean steps per episode",
 }
-SOURCE_SEED_SALT = 7_919  # the source knowledge's generator: [seed, salt], apart from the runs'
 
 
 @dataclass(frozen=True)
@@ -184,6 +184,8 @@ class Scenario:
     source_world: World
     target_world: World
     warnings: tuple[str, ...] = ()
+    tables: dict[str, Any] = field(default_factory=dict, repr=False)  # what the loader read
+    base_dir: Path | None = None  # where the tables' relative paths start
     _knowledge: Any = field(default=None, repr=False)
 
     # -- environments -------------------------------------------------------------------------
@@ -205,8 +207,8 @@ class Scenario:
         """The source task's `SourceKnowledge`: exact (`SourceKnowledge.from_model`) unless
         `[source] learn_episodes` asks for R-MAX learning (`seapot.source.learn_source`).
 
-        Without `rng` the scenario's own generator is used and the result is cached, so every
-        run and method of a scenario shares one source.
+        Without `rng` the scenario's own source generator (`source_rng`) is used and the result
+        is cached, so every run and method of a scenario shares one source.
         """
         from seapot.adapter import make_adapter
         from seapot.source import SourceKnowledge, learn_source
@@ -214,7 +216,7 @@ class Scenario:
         cached = rng is None
         if cached and self._knowledge is not None:
             return self._knowledge
-        rng = rng if rng is not None else np.random.default_rng([self.seed, SOURCE_SEED_SALT])
+        rng = rng if rng is not None else self.source_rng()
         env = self.make_source_env()
         meta = {"scenario": self.name, "file": str(self.path)}
         if self.source.learn_episodes:
@@ -225,6 +227,14 @@ class Scenario:
         if cached:
             self._knowledge = knowledge
         return knowledge
+
+    @property
+    def n_states(self) -> int:
+        """The target task's state count."""
+        from voxelhome.tasks import make_task, state_count
+
+        places, goals = make_task(self.task).resolve(list(self.target_world.landmarks))
+        return state_count(self.target_world.n_cells, places, goals)
 
     def methods(self, quick: bool = False) -> list[tuple[str, int]]:
         """(method, episodes per run) for every method run: the scenario's, then compared ones.
@@ -245,30 +255,59 @@ class Scenario:
     def settings(self, quick: bool = False) -> RunSettings:
         return self.quick if quick else self.run
 
-    def agent_rng(self, run: int) -> np.random.Generator:
-        return np.random.default_rng([self.seed, run, 1])
+    # -- seeds: the one scheme of every run, headless, in the viewer and in experiments ---------
+    def source_rng(self) -> np.random.Generator:
+        """The source knowledge's generator (its sensor readings; R-MAX learning's choices)."""
+        return np.random.default_rng(self.seed)
 
-    def env_seed(self, run: int) -> int:
-        """The first reset's seed of run `run` (its own stream, apart from the agent's)."""
-        return int(np.random.SeedSequence([self.seed, run, 0]).generate_state(1)[0])
+    def seeds(self, run: int, stream: str | None = None) -> tuple[int, int]:
+        """(env seed, agent seed) of run `run`: `SeedSequence([seed, run, crc32(stream)])`.
+
+        `stream` (default: the scenario's name) names the random stream; every method run on
+        it gets the same seeds, so methods meet the same start states and slips where they act
+        alike (common random numbers).
+        """
+        tag = zlib.crc32((stream or self.name).encode())
+        env_ss, agent_ss = np.random.SeedSequence([self.seed, run, tag]).spawn(2)
+        return int(env_ss.generate_state(1)[0]), int(agent_ss.generate_state(1)[0])
 
     def make_agent(self, env, method: str | None = None, params: dict[str, Any] | None = None,
-                   run: int = 0, bus=None):
-        """An agent of `method` (default: the scenario's, with its parameters) for `env`."""
+                   run: int = 0, bus=None, source=None, stream: str | None = None):
+        """An agent of `method` (default: the scenario's, with its parameters) for `env`.
+
+        `source`: the source knowledge to give it (default: the scenario's, if it uses one).
+        """
         from seapot.registry import get_method, make_agent
 
         method = method or self.method
         if params is None:
             params = self.params if method == self.method else {}
-        source = self.source_knowledge() if get_method(method).uses_source else None
-        return make_agent(method, env, source=source, rng=self.agent_rng(run), bus=bus, **params)
+        if source is None and get_method(method).uses_source:
+            source = self.source_knowledge()
+        rng = np.random.default_rng(self.seeds(run, stream)[1])
+        return make_agent(method, env, source=source, rng=rng, bus=bus, **params)
 
     def start_run(self, method: str | None = None, params: dict[str, Any] | None = None,
-                  run: int = 0, bus=None):
-        """A `RunSession`: target env, agent, driver and the scripted events, ready to step."""
+                  run: int = 0, bus=None, source=None, stream: str | None = None, make_agent=None):
+        """A `RunSession`: target env, agent, driver and the scripted events, ready to step.
+
+        `make_agent(env)`, if given, makes the agent instead (an agent the registry does not know).
+        """
         from seapot.scenario.session import RunSession
 
-        return RunSession(self, method or self.method, params, run, bus)
+        return RunSession(self, method or self.method, params, run, bus, source=source, stream=stream,
+                          make_agent=make_agent)
+
+    def job(self, method: str | None = None, params: dict[str, Any] | None = None, run: int = 0,
+            episodes: int = 1, **kw: Any):
+        """A `seapot.harness.Job` for one run of `method` on this scenario (see `execute`)."""
+        from seapot.harness import Job, canonical, remember
+
+        method = method or self.method
+        job = Job(canonical(self.tables), method, None if params is None else tuple(sorted(params.items())),
+                  run, episodes, path=str(self.path), base_dir=str(self.base_dir or ""), **kw)
+        remember(job, self)
+        return job
 
     # -- reporting ----------------------------------------------------------------------------
     def summary(self) -> str:
