@@ -146,3 +146,24 @@ def test_change_checks_count_from_an_event(tmp_path):
     record = result.records["seapot"][0]
     origin = record.applied_events[0]
     assert origin > 0 and all(c["t"] <= origin or c["t"] > origin for c in record.changes)
+
+
+def test_seapot_run_and_experiment_jobs_are_one_harness(tmp_path):
+    """The same scenario run by `seapot run` and as experiment jobs (in worker processes that
+    load it from its tables) gives the same episodes: one harness, one seed scheme."""
+    import tomllib
+
+    from seapot.harness import Job, run_jobs
+
+    result = run_scenario(load_scenario(_file(tmp_path, TAXI)))
+    data = tomllib.loads(TAXI)
+    jobs = [Job.of(data, m, run=r, episodes=4, path=str(tmp_path / "case.toml")) for m in ("seapot", "rmax")
+            for r in range(2)]
+    stats = run_jobs(jobs[:2], tmp_path / "exp", workers=2, progress=False)
+    for job in jobs[:2]:
+        got = stats.results[job.key]
+        assert got["rewards"] == result.records["seapot"][job.run].rewards
+        assert got["changes"] == [{**c, "cell": list(c["cell"])} for c in result.records["seapot"][job.run].changes]
+    # Methods share the run's seeds (common random numbers); runs do not.
+    seeds = [j.load().seeds(j.run, j.stream) for j in jobs]
+    assert seeds[0] == seeds[2] and seeds[0] != seeds[1]

@@ -20,4 +20,13 @@ class MalmoError(VoxelHomeError, ValueError):
 
 
 class TaskError(VoxelHomeError, ValueError):
-    """A task that does not fit its house (unknown landmark, blocked start, bad option)."""
+    """A task that does not fit its house (unknown landmark, blocked start, bad option).
+
+    `field` names the task's field at fault ("goal", "places[1]", "destination", ...), or ""
+    when it is the task as a whole; `value` is what it held, so a caller can word its own
+    message (a scenario file names its key and suggests the closest landmark).
+    """
+
+    def __init__(self, message: str, field: str = "", value: object = None) -> None:
+        super().__init__(message)
+        self.field, self.value = field, value

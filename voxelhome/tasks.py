@@ -37,10 +37,16 @@ class Navigate:
 
     def resolve(self, landmarks: list[str]) -> tuple[list[str], list[str]]:
         """(places, goals) as landmark names; places are empty for navigation."""
+        if self.goals is not None and not self.goals:
+            raise TaskError("navigate: goals is empty; list at least one landmark", "goals", [])
+        if self.goal is not None:
+            _check_names([self.goal], landmarks, "goal", "goal")
         goals = list(self.goals) if self.goals else ([self.goal] if self.goal else list(landmarks))
-        _check_names(goals, landmarks, "goal")
+        _check_names(goals, landmarks, "goal", "goals" if self.goals else "goal")
+        if len(set(goals)) != len(goals):
+            raise TaskError(f"navigate: goals lists a landmark twice: {goals}", "goals", goals)
         if self.goal is not None and self.goal not in goals:
-            raise TaskError(f"navigate: goal {self.goal!r} is not among goals {goals}")
+            raise TaskError(f"navigate: goal {self.goal!r} is not among goals {goals}", "goal", self.goal)
         return [], goals
 
 
@@ -65,16 +71,23 @@ class PickAndPlace:
     def resolve(self, landmarks: list[str]) -> tuple[list[str], list[str]]:
         if self.item not in BY_NAME or not BY_NAME[self.item].pickable:
             pickable = sorted(b.name for b in BY_NAME.values() if b.pickable)
-            raise TaskError(f"pick_and_place: item {self.item!r} is not pickable; pickable items: {pickable}")
-        places = list(self.places) if self.places else list(landmarks)
-        _check_names(places, landmarks, "place")
+            raise TaskError(f"pick_and_place: item {self.item!r} is not pickable; pickable items: {pickable}",
+                            "item", self.item)
+        places = list(self.places) if self.places is not None else list(landmarks)
+        _check_names(places, landmarks, "place", "places")
+        if len(set(places)) != len(places):
+            raise TaskError(f"pick_and_place: places lists a landmark twice: {places}", "places", places)
         if len(places) < 2:
-            raise TaskError(f"pick_and_place needs at least two places, got {places}")
-        for name in (self.source, self.destination):
+            raise TaskError(f"pick_and_place needs at least two places, got {places}",
+                            "places" if self.places is not None else "", places)
+        for key, name in (("source", self.source), ("destination", self.destination)):
+            if name is not None and name not in landmarks:
+                _check_names([name], landmarks, "place", key)
             if name is not None and name not in places:
-                raise TaskError(f"pick_and_place: {name!r} is not among the places {places}")
+                raise TaskError(f"pick_and_place: {name!r} is not among the places {places}", key, name)
         if self.source is not None and self.source == self.destination:
-            raise TaskError(f"pick_and_place: source and destination are both {self.source!r}")
+            raise TaskError(f"pick_and_place: source and destination are both {self.source!r}",
+                            "destination", self.source)
         return places, places
 
 
@@ -92,10 +105,12 @@ def state_count(n_cells: int, places: list[str], goals: list[str]) -> int:
     return n_cells * 4 * n_p * n_d
 
 
-def _check_names(names: list[str], landmarks: list[str], what: str) -> None:
-    for n in names:
+def _check_names(names: list[str], landmarks: list[str], what: str, field: str) -> None:
+    for i, n in enumerate(names):
         if n not in landmarks:
-            raise TaskError(f"unknown {what} landmark {n!r}; the house has: {', '.join(landmarks) or 'no landmarks'}")
+            where = field if field in ("goal", "source", "destination") else f"{field}[{i}]"
+            raise TaskError(f"unknown {what} landmark {n!r}; the house has: {', '.join(landmarks) or 'no landmarks'}",
+                            where, n)
 
 
 def make_task(spec: str | Task | dict) -> Task:

@@ -43,7 +43,7 @@ from seapot.scenario.spec import (
     ScriptedEvent,
 )
 from voxelhome.blocks import BLOCKS_MOVEMENT, BY_NAME
-from voxelhome.errors import VoxelHomeError, WorldEditError
+from voxelhome.errors import TaskError, VoxelHomeError, WorldEditError
 from voxelhome.tasks import make_task, state_count
 
 TOP_KEYS = ("name", "title", "description", "world", "task", "source", "target", "events", "agent",
@@ -246,50 +246,20 @@ class _Loader:
             raise ScenarioError(self.path, "task", "the world has no landmarks to go to; mark some in "
                                 "world.plan with world.landmarks")
 
-        def landmark(key: str, default: Any = MISSING) -> Any:
-            value = sec.string(key, default)
-            if value is not default and value not in landmarks:
-                raise sec.error(key, f"unknown landmark {value!r}{closest(value, landmarks)}; "
-                                     f"landmarks of this world: {', '.join(landmarks)}")
-            return value
-
-        def landmark_list(key: str) -> Any:
-            names = sec.strings(key, None)
-            if names is None:
-                return None
-            for i, n in enumerate(names):
-                if n not in landmarks:
-                    raise ScenarioError(self.path, f"task.{key}[{i}]", f"unknown landmark {n!r}{closest(n, landmarks)}; "
-                                        f"landmarks of this world: {', '.join(landmarks)}")
-            if len(set(names)) != len(names):
-                raise sec.error(key, f"lists a landmark twice: {show(names)}")
-            return names
-
         if kind == "navigate":
-            goal, goals = landmark("goal", None), landmark_list("goals")
-            if goals is not None and not goals:
-                raise sec.error("goals", "is empty; list at least one landmark")
-            if goal is not None and goals is not None and goal not in goals:
-                raise sec.error("goal", f"{goal!r} is not among task.goals {show(goals)}")
-            if goal is None and goals is None:
+            task = {"kind": "navigate", "goal": sec.string("goal", None), "goals": sec.strings("goals", None)}
+            if task["goal"] is None and task["goals"] is None:
                 raise ScenarioError(self.path, "task.goal", f"missing; navigate needs goal = \"<landmark>\" "
                                     f"(landmarks: {', '.join(landmarks)}) or goals = [...]")
-            task = {"kind": "navigate", "goal": goal, "goals": goals}
         else:
             pickable = sorted(b.name for b in BY_NAME.values() if b.pickable)
-            item = sec.string("item", "cup", choices=pickable)
-            places = landmark_list("places")
-            pool = places if places is not None else landmarks
-            if len(pool) < 2:
-                raise ScenarioError(self.path, "task.places" if places is not None else "task",
-                                    f"pick-and-place needs at least two places, got {show(pool)}")
-            src, dst = landmark("from", None), landmark("to", None)
-            for key, value in (("from", src), ("to", dst)):
-                if value is not None and value not in pool:
-                    raise sec.error(key, f"{value!r} is not among task.places {show(pool)}")
-            if src is not None and src == dst:
-                raise sec.error("to", f"is the same place as task.from ({src!r}); the item must move")
-            task = {"kind": "pick_and_place", "item": item, "places": places, "source": src, "destination": dst}
+            task = {"kind": "pick_and_place", "item": sec.string("item", "cup", choices=pickable),
+                    "places": sec.strings("places", None), "source": sec.string("from", None),
+                    "destination": sec.string("to", None)}
+        try:  # voxelhome's rules; only the words and the key path are the file's
+            make_task({k: v for k, v in task.items() if v is not None}).resolve(landmarks)
+        except TaskError as exc:
+            raise self.task_error(exc, landmarks) from None
         start = self.start(sec, world, mission_start)
         max_steps = sec.integer("max_steps", None, 1, 1_000_000)
         n_states = _state_count(world, task)
@@ -297,6 +267,20 @@ class _Loader:
             raise ScenarioError(self.path, "task", f"{n_states:,} states ({world.width}x{world.depth} cells x 4 headings "
                                 f"x task variables); at most {MAX_STATES:,} fit a tabular model")
         return {k: v for k, v in task.items() if v is not None}, start, max_steps
+
+    def task_error(self, exc: TaskError, landmarks: list[str]) -> ScenarioError:
+        """voxelhome's verdict on the task, said at the file's key ("task.to", "task.places[1]")."""
+        name, _, index = exc.field.partition("[")
+        key = "task." + {"source": "from", "destination": "to"}.get(name, name) + (f"[{index}" if index else "")
+        value = exc.value
+        if not exc.field:
+            return ScenarioError(self.path, "task", str(exc))
+        if isinstance(value, str) and value not in landmarks:
+            return ScenarioError(self.path, key, f"unknown landmark {value!r}{closest(value, landmarks)}; "
+                                                 f"landmarks of this world: {', '.join(landmarks)}")
+        if name == "destination" and "both" in str(exc):
+            return ScenarioError(self.path, key, f"is the same place as task.from ({value!r}); the item must move")
+        return ScenarioError(self.path, key, str(exc).split(": ", 1)[-1])
 
     def start(self, sec: Section, world, mission_start):
         value = sec.raw("start", "mission" if mission_start is not None else "random")
