@@ -397,7 +397,7 @@ def run_job(job: Job, cache_dir: str | None = None) -> dict[str, Any]:
 
 
 @dataclass
-class RunStats:
+class JobStats:
     """What `run_jobs` did."""
 
     total: int = 0
@@ -439,7 +439,7 @@ def default_workers() -> int:
 
 def run_jobs(jobs: Sequence[Job], out_dir: str | os.PathLike, *, workers: int | None = None,
              scheduler: Any = None, progress: bool = True, desc: str = "runs",
-             executor: Any = None) -> RunStats:
+             executor: Any = None) -> JobStats:
     """Run every job that has no stored result yet; returns all results by key.
 
     Args:
@@ -456,7 +456,7 @@ def run_jobs(jobs: Sequence[Job], out_dir: str | os.PathLike, *, workers: int | 
     out_dir = Path(out_dir)
     cache_dir = str(out_dir / "cache")
     unique = list({job.key: job for job in jobs}.values())
-    stats = RunStats(total=len(unique))
+    stats = JobStats(total=len(unique))
     todo = []
     for job in unique:
         stored = load_result(out_dir, job)
