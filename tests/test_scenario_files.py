@@ -11,6 +11,7 @@ from seapot.scenario.runner import run_scenario
 from seapot.scenario import load_scenario
 
 FILES = sorted((Path(__file__).resolve().parent.parent / "scenarios").glob("*.toml"))
+HOUSES = sorted((Path(__file__).resolve().parent.parent / "scenarios" / "houses").glob("*.toml"))
 
 
 def test_there_are_enough_scenarios_to_learn_from():
@@ -18,8 +19,19 @@ def test_there_are_enough_scenarios_to_learn_from():
 
 
 def test_every_file_validates(capsys):
-    assert main(["validate", *map(str, FILES)]) == 0
-    assert f"{len(FILES)} of {len(FILES)} file(s) valid" in capsys.readouterr().out
+    files = FILES + HOUSES
+    assert main(["validate", *map(str, files)]) == 0
+    assert f"{len(files)} of {len(files)} file(s) valid" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("path", HOUSES, ids=[p.stem for p in HOUSES])
+def test_house_scenarios_are_the_house_as_built_and_run(path):
+    """The viewer's menu: each house unchanged (source = target), so the source policy just works."""
+    scenario = load_scenario(path)
+    assert scenario.name == path.stem and not scenario.source.edits and not scenario.target.edits
+    session = scenario.start_run(run=0)
+    reward, steps, success = session.run_episode()
+    assert success and steps < session.env.unwrapped.max_steps
 
 
 @pytest.mark.parametrize("path", FILES, ids=[p.stem for p in FILES])
