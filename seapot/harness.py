@@ -273,6 +273,7 @@ class RunRecord:
     exploration_steps: int = 0
     explores: bool = False  # the method reports sub-space exploration at all
     subspaces: int = 0
+    started: dict[str, int] = field(default_factory=dict)  # sub-spaces started, by the signal that started them
     goals_outside_frontier: int = 0
     steps_outside_subspace: int = 0
     applied_events: dict[int, int] = field(default_factory=dict)  # event index -> global step applied
@@ -304,6 +305,7 @@ class Collector:
         self.record, self.env = record, env.unwrapped
         self.t = 0  # steps taken in the run
         self.subspaces: dict[int, set[int]] = {}  # closure | frontier, grown
+        self.signal = ""  # of the last change detected: a sub-space extracted next is its
 
     def __call__(self, e: Event) -> None:
         r, kind = self.record, e.kind
@@ -313,13 +315,16 @@ class Collector:
             r.rewards.append(float(e.total_reward))
             r.steps.append(int(e.step))
             r.successes.append(bool(e.success))
-        elif kind == "change_detected" and e.signal != "active":
-            x, y = (int(v) for v in self.env.state_cells(np.array([e.state]))[0])
-            r.changes.append({"t": self.t + 1, "episode": e.episode, "state": int(e.state), "cell": (x, y),
-                              "signal": e.signal})
+        elif kind == "change_detected":
+            self.signal = e.signal
+            if e.signal != "active":
+                x, y = (int(v) for v in self.env.state_cells(np.array([e.state]))[0])
+                r.changes.append({"t": self.t + 1, "episode": e.episode, "state": int(e.state), "cell": (x, y),
+                                  "signal": e.signal})
         elif kind == "subspace_extracted":
             r.explores = True
             r.subspaces += 1
+            r.started[self.signal or "unknown"] = r.started.get(self.signal or "unknown", 0) + 1
             self.subspaces[e.subspace_id] = set(e.closure) | set(e.frontier)
             if not set(e.local_goals) <= set(e.frontier):
                 r.goals_outside_frontier += 1

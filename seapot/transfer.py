@@ -40,6 +40,10 @@ from seapot.subspace import Reachability, Subspace, closure, extract_subspace, f
 from seapot.target_model import TargetModel
 
 _DETECTOR_KEYS = ("run_cap", "confirm", "window", "threshold", "rearm", "prune")
+# Where the paper's SEAPoT differs from the default (`SeapotConfig.paper()`); the ablation in
+# `seapot experiment ablation` switches these back one at a time.
+PAPER = dict(composition="paper", optimism="bound", potential="source_value", signals=("bocpd",),
+             active_epsilon=0.01, share_dynamics=False, m_new=1)
 
 
 @dataclass(frozen=True)
@@ -94,9 +98,7 @@ class SeapotConfig:
         sub-space afresh with classic optimism until a local goal is reached, goals ordered by
         the source value, the local policy in the sub-space and the source policy elsewhere,
         and active exploration with a small epsilon (1% of steps)."""
-        base = dict(composition="paper", optimism="bound", potential="source_value",
-                    signals=("bocpd",), active_epsilon=0.01, share_dynamics=False, m_new=1)
-        return cls(**{**base, **overrides})
+        return cls(**{**PAPER, **overrides})
 
     def __post_init__(self) -> None:
         def need(ok: bool, what: str) -> None:

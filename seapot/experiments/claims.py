@@ -10,12 +10,9 @@ Targets are furniture moved onto the source policy's walkways, chosen so that th
 policy, followed blindly, really fails there (its exact expected return drops to a small
 fraction of the optimum) while the target's own optimum is only a few steps worse than the
 source's: the paper's setting of a small local change. The paper does not give a step limit
-per episode. Here it is the env's own, 10 x the house's cells (250 taxi, 1,000 household
-steps), except for the Minecraft-like house, where 10 x cells would be 7,920: there it is
-2,000 (about 20 times an optimal episode), because at 7,920 a single run of R-MAX without
-transfer took 41-107 s and SEAPoT's runs whose exploration fails took over ten minutes, which
-puts 20 runs of every claim far past the 15-minute budget on two cores. `max_steps` sets one
-limit for every environment instead.
+per episode. Here it is the env's own, 10 x the house's cells (250 taxi, 1,000 household,
+7,920 Minecraft-like steps), as in the paper's Malmo setting; `max_steps` sets one limit for
+every environment instead.
 """
 
 from __future__ import annotations
@@ -28,6 +25,7 @@ import numpy as np
 from seapot.exceptions import ConfigError
 from seapot.experiments.stats import mean_ci, paired_diff_ci, ratio_ci
 from seapot.harness import Job, canonical
+from seapot.transfer import PAPER
 
 Cell = tuple[int, int]
 
@@ -124,7 +122,7 @@ TASKS = (
             description="renovated: six wall cells opened, walls and furniture on five walkway cells"),
 )
 CONVERGENCE_TOLERANCE = 0.1  # "converged": last-10-episode mean within 10% (at least 5) of optimal
-EPISODE_LIMITS = {"minecraft": 2000}  # env name -> steps; others: the env's own (10 x cells)
+EPISODE_LIMITS: dict[str, int] = {}  # env name -> steps; others (all, now): the env's own (10 x cells)
 JUMP_EPISODES = 5
 FINAL_EPISODES = 10
 
@@ -149,9 +147,10 @@ class Arm:
     method: MethodSpec
     evaluate: bool = False
     library: tuple[Variant, ...] = ()
+    source: Variant | None = None  # None: the house as built (SOURCE)
 
     def jobs(self, opt: Options) -> list[Job]:
-        text = canonical(scenario(self.env, self.target, opt))
+        text = canonical(scenario(self.env, self.target, opt, self.source))
         library = tuple((v.name, canonical(scenario(self.env, v, opt))) for v in self.library if v != SOURCE)
         # The stream is named after the environment and target, so every method meets the same
         # starts and slips on it (and the seeds are those these experiments always had).
@@ -167,6 +166,7 @@ class ArmResult:
     steps: np.ndarray
     success: np.ndarray
     final_return: np.ndarray  # (runs,), NaN where not evaluated
+    records: list[dict[str, Any]] = field(default_factory=list)  # each run's `RunRecord`, as stored
 
 
 @dataclass
@@ -230,7 +230,7 @@ def collect(claim: Claim, opt: Options, results: dict[str, dict[str, Any]],
         recs = [results[j.key] for j in jobs]
         fin = np.array([np.nan if r.get("final_policy_return") is None else r["final_policy_return"] for r in recs])
         arms.append(ArmResult(arm, np.array([r["rewards"] for r in recs]), np.array([r["steps"] for r in recs]),
-                              np.array([r["successes"] for r in recs]), fin))
+                              np.array([r["successes"] for r in recs]), fin, recs))
         key = (arm.env, arm.target.name)
         if key not in optimal:
             job = jobs[0]
@@ -334,13 +334,14 @@ def _exploration_arms(envs: tuple[str, ...]) -> list[Arm]:
     return [Arm(env, TARGETS[env], m, evaluate=True) for env in envs for m in EXPLORERS]
 
 
-def _final_table(data: ClaimData, env: str, labels: list[str]) -> dict[str, Any]:
-    opt = data.optimal[(env, data.get(env, labels[0]).arm.target.name)]
+def _final_table(data: ClaimData, env: str, labels: list[str], target: str | None = None) -> dict[str, Any]:
+    target = target or data.get(env, labels[0]).arm.target.name
+    opt = data.optimal[(env, target)]
     k = min(FINAL_EPISODES, data.options.episodes)
     j = min(JUMP_EPISODES, data.options.episodes)
     out = {"optimal": opt, "tolerance": _tolerance(opt)}
     for label in labels:
-        a = data.get(env, label)
+        a = data.get(env, label, target)
         final = mean_ci(a.rewards[:, -k:].mean(axis=1))
         out[label] = {"average": mean_ci(a.rewards.mean(axis=1)), f"first_{j}": mean_ci(a.rewards[:, :j].mean(axis=1)),
                       f"last_{k}": final, "converged": converged(final, opt),
@@ -377,19 +378,42 @@ def _final_text(row: dict[str, Any]) -> str:
 
 # ---- claim 4: the policy reuse baselines -----------------------------------------------------
 
+MODEL_TRANSFER = MethodSpec("model transfer", "model_transfer")
 BASELINES = (
     SEAPOT,
     MethodSpec("PPR", "ppr"),
     MethodSpec("RS", "rs"),
     MethodSpec("BPR", "bpr"),
     MethodSpec("Dyna-Q", "dyna-q"),
+    MODEL_TRANSFER,
     RMAX,
 )
+# Not in the paper: the source has the target's obstacle and the target is the house as built,
+# so the change is a shortcut that only exploration can find (model transfer never tries a pair
+# its source model calls blocked).
+REMOVED = {env: Variant(f"{v.name}-removed", description=f"the source has {v.description}; the target is the "
+                        f"house as built: the obstacle is taken away, a shortcut")
+           for env, v in TARGETS.items()}
 
 
 def _baseline_arms(envs: tuple[str, ...]) -> list[Arm]:
-    return [Arm(env, TARGETS[env], m, evaluate=True, library=LIBRARY[env] if m.method == "bpr" else ())
-            for env in envs for m in BASELINES]
+    return ([Arm(env, TARGETS[env], m, evaluate=True, library=LIBRARY[env] if m.method == "bpr" else ())
+             for env in envs for m in BASELINES]
+            + [Arm(env, REMOVED[env], m, evaluate=True, source=TARGETS[env])
+               for env in envs for m in (SEAPOT, MODEL_TRANSFER)])
+
+
+def _against_model_transfer(data: ClaimData, env: str) -> dict[str, Any]:
+    """SEAPoT minus model transfer (average reward, paired by run) where the obstacle appears
+    and where it is taken away."""
+    out = {}
+    for case, target in (("obstacle added", TARGETS[env].name), ("obstacle taken away", REMOVED[env].name)):
+        se = data.get(env, SEAPOT.label, target).rewards.mean(axis=1)
+        mt = data.get(env, MODEL_TRANSFER.label, target).rewards.mean(axis=1)
+        out[case] = {"seapot": mean_ci(se), "model_transfer": mean_ci(mt), "difference": paired_diff_ci(se, mt),
+                     "optimal": data.optimal[(env, target)],
+                     "table": _final_table(data, env, [SEAPOT.label, MODEL_TRANSFER.label], target)}
+    return out
 
 
 def _analyse_baselines(data: ClaimData) -> dict[str, Any]:
@@ -397,7 +421,8 @@ def _analyse_baselines(data: ClaimData) -> dict[str, Any]:
     j = min(JUMP_EPISODES, data.options.episodes)
     rows, checks = {}, {}
     for env in data.claim.envs(data.options):
-        t = _final_table(data, env, labels)
+        t = _final_table(data, env, labels, TARGETS[env].name)
+        t["against model transfer"] = _against_model_transfer(data, env)
         se = data.get(env, SEAPOT.label).rewards
         for other in ("PPR", "RS"):
             t[f"SEAPoT minus {other} (average)"] = paired_diff_ci(se.mean(axis=1), data.get(env, other).rewards.mean(axis=1))
@@ -423,8 +448,42 @@ def _analyse_baselines(data: ClaimData) -> dict[str, Any]:
                      + ", ".join(f"{lab} {t[lab][f'first_{j}']['mean']:.1f}" for lab in labels)
                      + "; final policy's exact expected return "
                      + ", ".join(f"{lab} {t[lab]['final_policy_return']['mean']:.1f}" for lab in labels
-                                 if t[lab]["final_policy_return"]))
-    return {"per_env": rows, "checks": checks, "verdict": verdict, "summary": "; ".join(parts) + "."}
+                                 if t[lab]["final_policy_return"])
+                     + ". Against model transfer (not in the paper; SEAPoT minus model transfer, average reward "
+                     + "per episode, paired by run): " + "; ".join(
+                         f"{case} {m['difference']['mean']:+.1f} [{m['difference']['low']:+.1f}, "
+                         f"{m['difference']['high']:+.1f}] (SEAPoT {m['seapot']['mean']:.1f}, model transfer "
+                         f"{m['model_transfer']['mean']:.1f}, optimal {m['optimal']:.1f})"
+                         for case, m in t["against model transfer"].items()))
+    table = []
+    for env, t in rows.items():
+        table += _markdown(f"{env}, target `{TARGETS[env].name}` (optimal {t['optimal']:.1f})", t, labels, data)
+        removed = t["against model transfer"]["obstacle taken away"]["table"]
+        table += _markdown(f"{env}, target `{REMOVED[env].name}` (optimal {removed['optimal']:.1f})", removed,
+                           [SEAPOT.label, MODEL_TRANSFER.label], data)
+    return {"per_env": rows, "checks": checks, "verdict": verdict, "summary": "; ".join(parts) + ".",
+            "table": table}
+
+
+def _markdown(caption: str, t: dict[str, Any], labels: list[str], data: ClaimData,
+              extra: dict[str, list[str]] | None = None) -> list[str]:
+    """A `_final_table` as markdown: one row per method (and `extra` columns: name -> cells)."""
+    k = min(FINAL_EPISODES, data.options.episodes)
+    j = min(JUMP_EPISODES, data.options.episodes)
+    extra = extra or {}
+    head = ["method", "average", f"first {j}", f"last {k}", "final policy (exact)", "success", *extra]
+    lines = [f"*{caption}*", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for i, lab in enumerate(labels):
+        row = t[lab]
+        fin = row["final_policy_return"]
+        cells = [lab, _ci(row["average"]), _ci(row[f"first_{j}"]), _ci(row[f"last_{k}"]),
+                 "-" if not fin else _ci(fin), f"{row['success_rate']:.2f}", *(v[i] for v in extra.values())]
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines + [""]
+
+
+def _ci(c: dict[str, float]) -> str:
+    return f"{c['mean']:.1f} [{c['low']:.1f}, {c['high']:.1f}]"
 
 
 # ---- claim 5: task difference ----------------------------------------------------------------
@@ -467,6 +526,100 @@ def _analyse_tasks(data: ClaimData) -> dict[str, Any]:
                        "SEAPoT degrades as Delta grows": seapot_degrades}}
 
 
+# ---- not claims of the paper: what this implementation's own choices add, and n -------------
+
+def _params(d: dict[str, Any]) -> tuple[tuple[str, Any], ...]:
+    return tuple(sorted((k, list(v) if isinstance(v, tuple) else v) for k, v in d.items()))
+
+
+# SEAPoT as the paper describes it, then each choice beyond the paper switched on alone (the
+# default's value of one field of `seapot.transfer.PAPER`), then the default (all of them).
+_EXTENSIONS = (
+    ("+ model change signal", {"signals": ("bocpd", "model")}),
+    ("+ planning composition", {"composition": "planning"}),
+    ("+ model optimism", {"optimism": "model"}),
+    ("+ target-value potential", {"potential": "target_value"}),
+    ("+ no active exploration", {"active_epsilon": 0.0}),
+    ("+ shared task slices", {"share_dynamics": True}),
+    ("+ m_new = 5", {"m_new": 5}),
+)
+SEAPOT_PAPER = MethodSpec("SEAPoT as in the paper", "seapot", _params(PAPER))
+ABLATION = (SEAPOT_PAPER, *(MethodSpec(label, "seapot", _params({**PAPER, **change})) for label, change in _EXTENSIONS),
+            MethodSpec("SEAPoT (default)", "seapot"))
+SIGNAL_NAMES = ("bocpd", "model", "active")
+
+
+def _ablation_arms(envs: tuple[str, ...]) -> list[Arm]:
+    return [Arm(env, TARGETS[env], m, evaluate=True) for env in envs for m in ABLATION]
+
+
+def _started(a: ArmResult) -> dict[str, float]:
+    """Sub-spaces started per run, by the signal that started them (mean over runs)."""
+    return {sig: float(np.mean([r.get("started", {}).get(sig, 0) for r in a.records])) for sig in SIGNAL_NAMES}
+
+
+def _analyse_ablation(data: ClaimData) -> dict[str, Any]:
+    labels = [m.label for m in ABLATION]
+    rows, table, parts = {}, [], []
+    k = min(FINAL_EPISODES, data.options.episodes)
+    for env in data.claim.envs(data.options):
+        t = _final_table(data, env, labels, TARGETS[env].name)
+        started = {lab: _started(data.get(env, lab)) for lab in labels}
+        for lab in labels:
+            t[lab]["subspaces_started"] = started[lab]
+        rows[env] = t
+        cells = [" / ".join(f"{started[lab][sig]:.1f}" for sig in SIGNAL_NAMES) for lab in labels]
+        table += _markdown(f"{env}, target `{TARGETS[env].name}` (optimal {t['optimal']:.1f}); sub-spaces started "
+                           f"per run by the {' / '.join(SIGNAL_NAMES)} signals", t, labels, data,
+                           {"sub-spaces started (" + " / ".join(SIGNAL_NAMES) + ")": cells})
+        paper, default = t[labels[0]], t[labels[-1]]
+        parts.append(f"{env}: SEAPoT as in the paper averages {paper['average']['mean']:.1f} per episode "
+                     f"(last {k}: {paper[f'last_{k}']['mean']:.1f}), the default {default['average']['mean']:.1f} "
+                     f"(last {k}: {default[f'last_{k}']['mean']:.1f}); optimal {t['optimal']:.1f}")
+    return {"per_env": rows, "verdict": "measured", "table": table,
+            "summary": "; ".join(parts) + ". The table gives each extension switched on alone."}
+
+
+CLOSURE_SIZES = (1, 2, 3, 4, 6)
+CLOSURE_METHODS = tuple(MethodSpec(f"{base.label}, n = {n}", "seapot", _params({**dict(base.params), "n": n}))
+                        for base in (MethodSpec("SEAPoT", "seapot"), SEAPOT_PAPER) for n in CLOSURE_SIZES)
+
+
+def _closure_arms(envs: tuple[str, ...]) -> list[Arm]:
+    return [Arm(env, TARGETS[env], m) for env in envs for m in CLOSURE_METHODS]
+
+
+def _analyse_closure(data: ClaimData) -> dict[str, Any]:
+    """Regret over the run (the optimal expected return times the episodes, minus the rewards
+    collected), for each n, SEAPoT and SEAPoT as in the paper."""
+    rows, table, varies = {}, [], []
+    for env in data.claim.envs(data.options):
+        opt = data.optimal[(env, TARGETS[env].name)]
+        per = {}
+        for m in CLOSURE_METHODS:
+            a = data.get(env, m.label)
+            per[m.label] = mean_ci(opt * a.rewards.shape[1] - a.rewards.sum(axis=1))
+        rows[env] = {"optimal": opt, "regret": per}
+        head = ["variant", *(f"n = {n}" for n in CLOSURE_SIZES)]
+        table += [f"*{env}, target `{TARGETS[env].name}`: regret over {data.options.episodes} episodes "
+                  f"(optimal {opt:.1f} per episode)*", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        for base in ("SEAPoT", SEAPOT_PAPER.label):
+            cells = [_ci(per[f"{base}, n = {n}"]) for n in CLOSURE_SIZES]
+            table.append(f"| {base} | " + " | ".join(cells) + " |")
+            vals = [per[f"{base}, n = {n}"] for n in CLOSURE_SIZES]
+            lo, hi = min(vals, key=lambda v: v["mean"]), max(vals, key=lambda v: v["mean"])
+            varies.append(hi["low"] > lo["high"])
+        table.append("")
+    verdict = "supported" if all(varies) else ("partly supported" if any(varies) else "not supported")
+    summary = ("Regret by n (mean [95% CI]); the paper's Theorem 3.11 says it depends on n through the sub-space's "
+               "diameter. " + "; ".join(
+                   f"{env}: " + ", ".join(f"{lab} {r['mean']:.0f}" for lab, r in row["regret"].items())
+                   for env, row in rows.items())
+               + (". The regret changes with n (the best and worst n's intervals are apart) for every variant"
+                  if all(varies) else ". For some variant the regret does not change significantly with n"))
+    return {"per_env": rows, "verdict": verdict, "table": table, "summary": summary + "."}
+
+
 CLAIMS: dict[str, Claim] = {c.name: c for c in (
     Claim(1, "learning-improvement", "Learning improvement grows with the state space (Figure 2)",
           "The learning improvement, the accumulated reward without transfer divided by the accumulated "
@@ -490,6 +643,13 @@ CLAIMS: dict[str, Claim] = {c.name: c for c in (
           "Targets T2, T3, T4 differ from the source T1 by different Delta; transfer helps the close ones and "
           "hurts (negative transfer) the far one.",
           ("taxi-nav",), _task_arms, _analyse_tasks),
+    Claim(6, "ablation", "Ablation: SEAPoT as in the paper, each extension on its own, and the default",
+          "Not a claim of the paper. The evaluated SEAPoT differs from the paper's in several choices (see "
+          "SeapotConfig.paper()); each is switched on alone, from SEAPoT as the paper describes it.",
+          ("household", "minecraft"), _ablation_arms, _analyse_ablation),
+    Claim(7, "closure-size", "Regret as a function of n (section 3, Theorem 3.11)",
+          "The regret SEAPoT accumulates depends on the step size n of the n-step closure.",
+          ("household", "minecraft"), _closure_arms, _analyse_closure),
 )}
 
 

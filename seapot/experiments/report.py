@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from seapot.experiments.claims import (BASELINES, CLAIMS, EXPLORERS, RMAX, SEAPOT, STATES, TARGETS, TASKS,
-                                       ClaimData)
+from seapot.experiments.claims import (ABLATION, BASELINES, CLAIMS, CLOSURE_SIZES, EXPLORERS, RMAX, SEAPOT,
+                                       SEAPOT_PAPER, STATES, TARGETS, TASKS, ClaimData)
 
 CSV_COLUMNS = ("claim", "env", "target", "method", "run", "episode", "reward", "steps", "success")
 
@@ -170,13 +170,13 @@ def plot_claim(data: ClaimData, analysis: dict[str, Any], path: Path) -> None:
         if (m > 0).all():
             ax.set_yscale("log")
         ax.set_title("Claim 1: learning improvement (95% CI)")
-    elif name in ("jump-start", "exploration", "baselines"):
+    elif name in ("jump-start", "exploration", "baselines", "ablation"):
         fig, axes = plt.subplots(1, len(envs), figsize=(5.5 * len(envs), 4), squeeze=False)
         labels = {"jump-start": [RMAX.label, SEAPOT.label], "exploration": [m.label for m in EXPLORERS],
-                  "baselines": [m.label for m in BASELINES]}[name]
+                  "baselines": [m.label for m in BASELINES], "ablation": [m.label for m in ABLATION]}[name]
         for ax, env in zip(axes[0], envs):
             for i, lab in enumerate(labels):
-                a = data.get(env, lab)
+                a = data.get(env, lab, TARGETS[env].name)
                 r = a.rewards[:, : min(20, a.rewards.shape[1])] if name == "jump-start" else _smooth(a.rewards, 5)
                 x = np.arange(r.shape[1]) + (1 if name == "jump-start" else min(5, a.rewards.shape[1]))
                 _band(ax, x, r, lab, color=f"C{i}")
@@ -189,7 +189,24 @@ def plot_claim(data: ClaimData, analysis: dict[str, Any], path: Path) -> None:
             ax.legend(fontsize=7)
         fig.suptitle({"jump-start": "Claim 2: jump start (first 20 episodes, mean and 95% CI)",
                       "exploration": "Claim 3: exploration strategies after a change",
-                      "baselines": "Claim 4: SEAPoT against the policy reuse baselines"}[name])
+                      "baselines": "Claim 4: SEAPoT against the policy reuse baselines",
+                      "ablation": "Ablation: SEAPoT as in the paper, each extension alone, the default"}[name])
+    elif name == "closure-size":
+        fig, axes = plt.subplots(1, len(envs), figsize=(5.5 * len(envs), 4), squeeze=False)
+        for ax, env in zip(axes[0], envs):
+            regret = analysis["per_env"][env]["regret"]
+            for i, base in enumerate(("SEAPoT", SEAPOT_PAPER.label)):
+                vals = [regret[f"{base}, n = {n}"] for n in CLOSURE_SIZES]
+                m = np.array([v["mean"] for v in vals])
+                err = np.array([[v["mean"] - v["low"] for v in vals], [v["high"] - v["mean"] for v in vals]])
+                ax.errorbar(CLOSURE_SIZES, m, yerr=err, capsize=3, marker="o", label=base, color=f"C{i}")
+            ax.set_yscale("symlog", linthresh=100)
+            ax.set_xticks(CLOSURE_SIZES)
+            ax.set_xlabel("n (closure step size)")
+            ax.set_ylabel(f"regret over {data.options.episodes} episodes")
+            ax.set_title(f"{env} ({TARGETS[env].name} moved)")
+            ax.legend(fontsize=8)
+        fig.suptitle("Regret as a function of n (mean and 95% CI)")
     else:  # task-difference
         env = envs[0]
         fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(11, 4))
@@ -243,8 +260,7 @@ def write_report(path: Path, summaries: dict[str, dict[str, Any]]) -> None:
              "or put down) and 80/20 slip dynamics; source knowledge is the exact solution of the source world "
              "(source learning is sunk cost, as in the paper); an episode ends at the goal or at a step limit, "
              "which the paper does not state: the env's own, 10 x the house's cells (250 taxi, 1,000 "
-             "household), but 2,000 for the Minecraft-like house instead of its 7,920 (see the time section "
-             "at the end); runs are seeded, and all methods share each run's seeds. Setups, measures and the "
+             "household, 7,920 Minecraft-like); runs are seeded, and all methods share each run's seeds. Setups, measures and the "
              "baselines' defaults are described in docs/experiments.md of the seapot repository.", ""]
     for s in summaries.values():
         st = s["settings"]
@@ -265,6 +281,7 @@ def write_report(path: Path, summaries: dict[str, dict[str, Any]]) -> None:
         methods = sorted({a["method"] for a in st["arms"]})
         lines += [f"- methods: {', '.join(methods)}", "",
                   f"**Measured.** {s['measured']}", ""]
+        lines += list(s["results"].get("table", []))
         checks = s["results"].get("checks")
         if checks:
             for env, c in (checks.items() if isinstance(next(iter(checks.values())), dict) else [("", checks)]):
@@ -272,8 +289,9 @@ def write_report(path: Path, summaries: dict[str, dict[str, Any]]) -> None:
                     lines.append(f"- {env + ': ' if env else ''}{k}: {'yes' if v else '**no**'}")
             lines.append("")
         verdict = s["verdict"]
-        lines += [f"**Verdict: {verdict}.**" + ("" if verdict == "supported" else
-                                                " The measurement disagrees with the paper here, in part or in whole."), ""]
+        if verdict != "measured":  # a study of our own choices has nothing of the paper's to agree with
+            lines += [f"**Verdict: {verdict}.**" + ("" if verdict == "supported" else
+                                                    " The measurement disagrees with the paper here, in part or in whole."), ""]
         if t:
             lines += [f"Time: {t.get('seconds', 0):.0f} s wall ({t.get('ran', 0)} runs done, "
                       f"{t.get('reused', 0)} reused from earlier claims or an interrupted run).", ""]
@@ -293,11 +311,7 @@ def _time_section(summaries: dict[str, dict[str, Any]]) -> list[str]:
         lines.append(f"| {number} {name} | {t.get('seconds', 0):.0f} | {t.get('ran', 0)} | {t.get('reused', 0)} | "
                      f"{t.get('compute_seconds', 0):.0f} |")
     codes = sorted({t.get("code", "unknown") for _, _, t in rows})
-    lines += ["", f"Total: {total:.0f} s ({total / 60:.1f} min). Code: seapot commit {', '.join(codes)}.", "",
-              "The Minecraft-like house's step limit is 2,000 rather than the env's own 7,920: at 7,920 one run of "
-              "R-MAX without transfer took 41-107 s, and SEAPoT runs in which its exploration fails ran for over "
-              "ten minutes, far past the 15-minute budget for everything; docs/experiments.md gives what was "
-              "measured at 7,920.", ""]
+    lines += ["", f"Total: {total:.0f} s ({total / 60:.1f} min). Code: seapot commit {', '.join(codes)}.", ""]
     return lines
 
 
