@@ -170,10 +170,10 @@ def blocked_cases() -> list[Case]:
 
 def sofa_case() -> Case:
     """Table (b): the experiments' household target (claim 3), random starts and tasks."""
-    from seapot.experiments.claims import ENVS, TARGETS
+    from seapot.experiments.claims import TARGETS
 
     sofa = TARGETS["household"]
-    return Case("household pick-and-place, " + sofa.description, ENVS["household"].env_id, {}, sofa.cells, sofa.block)
+    return Case("household pick-and-place, " + sofa.description, "voxelhome/Household-v0", {}, sofa.cells, sofa.block)
 
 
 def frozenlake_cases() -> list[Case]:
