@@ -24,7 +24,8 @@ QUICK = {"runs": 3, "episodes": 12}
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from seapot.experiments.claims import CLAIMS
 
-    parser.add_argument("name", help=f"which claim: {', '.join(CLAIMS)}, or all")
+    parser.add_argument("name", help=f"which claim or study: {', '.join(CLAIMS)}; all (the paper's claims, "
+                                     f"1-5) or studies (the ablation and the regret by n)")
     parser.add_argument("--runs", type=int, default=None, help="runs per arm (default 20, the paper's)")
     parser.add_argument("--episodes", type=int, default=None, help="episodes per run (default 100, the paper's)")
     parser.add_argument("--envs", default=None,
@@ -49,7 +50,12 @@ def run(args: argparse.Namespace) -> int:
     from seapot.experiments.claims import CLAIMS, Options, collect, get_claim
     from seapot.harness import default_workers, make_pool, run_jobs
 
-    names = list(CLAIMS) if args.name == "all" else [get_claim(args.name).name]
+    if args.name == "all":
+        names = [n for n, c in CLAIMS.items() if c.in_all]
+    elif args.name == "studies":
+        names = [n for n, c in CLAIMS.items() if not c.in_all]
+    else:
+        names = [get_claim(args.name).name]
     runs = args.runs if args.runs is not None else (QUICK["runs"] if args.quick else 20)
     episodes = args.episodes if args.episodes is not None else (QUICK["episodes"] if args.quick else 100)
     if runs < 1 or episodes < 1:

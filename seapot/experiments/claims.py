@@ -182,6 +182,7 @@ class Claim:
     analyse: Callable[["ClaimData"], dict[str, Any]]
     figure: str = ""
     notes: list[str] = field(default_factory=list)
+    in_all: bool = True  # run by `seapot experiment all` (the paper's section 7); else by name only
 
     def envs(self, opt: Options) -> tuple[str, ...]:
         envs = opt.envs or self.default_envs
@@ -646,10 +647,10 @@ CLAIMS: dict[str, Claim] = {c.name: c for c in (
     Claim(6, "ablation", "Ablation: SEAPoT as in the paper, each extension on its own, and the default",
           "Not a claim of the paper. The evaluated SEAPoT differs from the paper's in several choices (see "
           "SeapotConfig.paper()); each is switched on alone, from SEAPoT as the paper describes it.",
-          ("household", "minecraft"), _ablation_arms, _analyse_ablation),
+          ("household",), _ablation_arms, _analyse_ablation, in_all=False),
     Claim(7, "closure-size", "Regret as a function of n (section 3, Theorem 3.11)",
           "The regret SEAPoT accumulates depends on the step size n of the n-step closure.",
-          ("household", "minecraft"), _closure_arms, _analyse_closure),
+          ("household", "minecraft"), _closure_arms, _analyse_closure, in_all=False),
 )}
 
 
@@ -657,4 +658,4 @@ def get_claim(name: str) -> Claim:
     try:
         return CLAIMS[name]
     except KeyError:
-        raise ConfigError(f"unknown experiment {name!r}; experiments: {', '.join(CLAIMS)}, all") from None
+        raise ConfigError(f"unknown experiment {name!r}; experiments: {', '.join(CLAIMS)}, all, studies") from None
