@@ -150,7 +150,8 @@ def test_tricky_arena():
     (hazard,) = [x for x in m.warnings if "not modelled" in x]
     assert "water" in hazard and "lava" not in hazard
     assert w.hazard[m.from_malmo(8, 10)] and not w.hazard[m.from_malmo(-5, 19)]
-    assert list(w.landmarks) == ["start"]  # lava, water, obsidian, redstone each cover many cells
+    # lava, water, obsidian, redstone each cover many cells: no markers; the mission's goal is a landmark
+    assert list(w.landmarks) == ["start", "found_goal"]
 
 
 @needs_samples
@@ -294,13 +295,15 @@ def test_yaw_to_heading(tmp_path, yaw, heading, rounded):
 
 def test_no_generator_and_no_floor_warn(tmp_path):
     text = SYNTHETIC.replace("<FlatWorldGenerator/>", "").replace('type="stone"', 'type="air"').replace("{yaw}", "0")
+    floor = '<DrawBlock x="0" y="3" z="6" type="stone"/>'  # only under the agent: elsewhere it would fall
+    text = text.replace("</DrawingDecorator>", floor + "</DrawingDecorator>")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", MalmoImportWarning)
         m = load_mission(_write(tmp_path, text))
     joined = "\n".join(m.warnings)
     assert "no world generator: not modelled" in joined
     assert "no floor" in joined
-    assert not m.world.is_blocked(*m.start[:2])
+    assert not m.world.is_blocked(*m.start[:2]) and m.feet_y == 4
 
 
 # -- errors -------------------------------------------------------------------------------------------
@@ -318,7 +321,7 @@ def test_missing_file(tmp_path):
         (SYNTHETIC.replace('x="0.5" y="4"', 'y="4"'), r"<Placement> has no 'x' attribute"),
         (SYNTHETIC.replace('x2="3" y2="4"', 'x2="three" y2="4"'), r"<DrawLine> #2 of DrawingDecorator 1: x2='three'"),
         (SYNTHETIC.replace('radius="1"', 'radius="1.5"'), r"<DrawSphere> #3 .*radius='1.5' is not an integer"),
-        (SYNTHETIC.replace('z="6.5" yaw', 'z="0.5" yaw'), "starts inside a solid block"),
+        (SYNTHETIC.replace('z="6.5" yaw', 'z="0.5" yaw'), r"starts with its feet inside a solid block \(glass\)"),
         (SYNTHETIC.replace('type="torch"', ""), r"<DrawBlock> #5 of DrawingDecorator 1 has no 'type'"),
     ],
 )

@@ -20,11 +20,16 @@ Gaussian noise `sensor_noise`), `task` (p, d). `info["state"]` is the factored s
 ## Rewards
 -1 per step, +20 on completing the task, -10 for an invalid pick up or put down;
 `hazard_reward` (default -100, as Malmo's cliff-walking mission) for stepping onto a hazard.
+A Malmo mission's own task (`malmo=` without a task, or goal "mission") uses the mission's
+rewards instead: its RewardForSendingCommand a step, and at each of its ends (`Navigate.ends`)
+the whole reward Malmo gives for the step that ends it there.
 
 ## Termination
 Navigation ends on entering the goal cell; pick-and-place on a valid put down at the
 destination. Stepping onto a hazard (lava underfoot or at feet level) ends the episode too,
-without success (`info["hazard"]`). Episodes are truncated after `max_steps`.
+without success (`info["hazard"]`). A task's ends end it on entering their cells
+(`info["end"]`, and `info["success"]` at the mission's best end, else `info["hazard"]`).
+Episodes are truncated after `max_steps`.
 
 ## Registered Configurations
 See `voxelhome.register_envs`: `voxelhome/Taxi-v0`, `Household-v0`, `Minecraft-v0` (pick-and-place,
@@ -47,7 +52,9 @@ from voxelhome.blocks import BLOCKS, ITEM_IDS, WALL, BY_NAME
 from voxelhome.errors import TaskError
 from voxelhome.house import House
 from voxelhome.houses import get_house
-from voxelhome.tasks import INVALID_REWARD, STEP_REWARD, SUCCESS_REWARD, Task, make_task, state_count, task_shape
+from voxelhome.tasks import (
+    INVALID_REWARD, MISSION_GOAL, STEP_REWARD, SUCCESS_REWARD, Task, make_task, state_count, task_shape,
+)
 from voxelhome.world import HEADING_DX, HEADING_DY, Heading, World
 
 
@@ -80,14 +87,17 @@ class VoxelHomeEnv(gym.Env):
 
     Args:
         house: a built-in house name, a `House`, or a `World` (used as is, edits included).
-        task: "pick_and_place", "navigate", a task object, or a dict of its fields.
+        task: "pick_and_place", "navigate", a task object, or a dict of its fields; None (the
+            default) is pick-and-place, or with `malmo` the mission's own task, as is a navigate
+            task with goal "mission" (`Mission.task()`: its goal, ends and rewards).
         slip: probability that an action turns the agent left or right instead.
         sensor_noise: standard deviation of the distance sensor's Gaussian noise.
         sensor_range: the distance sensor's cap (default: the longer side of the house + 0.5).
         max_steps: truncation horizon (default: 10 x the number of cells).
         start: a fixed start pose (x, y, heading), or None for a random free cell and heading.
         view_size: side of the egocentric viewpoint grid (odd).
-        malmo: a Malmo mission XML file to read the house (and start pose) from.
+        malmo: a Malmo mission XML file to read the house (and start pose) from; a pick-and-place
+            task's item in its start inventory is held at the start of every episode.
         hazard_reward: the reward for stepping onto a hazard, which ends the episode.
         render_mode: "rgb_array", "ansi" or None.
     """
@@ -98,7 +108,7 @@ class VoxelHomeEnv(gym.Env):
     def __init__(
         self,
         house: str | House | World = "household",
-        task: str | Task | dict = "pick_and_place",
+        task: str | Task | dict | None = None,
         slip: float = 0.2,
         sensor_noise: float = 0.1,
         sensor_range: float | None = None,
@@ -109,6 +119,7 @@ class VoxelHomeEnv(gym.Env):
         hazard_reward: float = -100.0,
         render_mode: str | None = None,
     ) -> None:
+        mission = None
         if malmo is not None:
             from voxelhome.malmo import load_mission
 
@@ -127,7 +138,11 @@ class VoxelHomeEnv(gym.Env):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise TaskError(f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}")
         self.world = world
+        if task is None:
+            task = mission.task() if mission is not None else "pick_and_place"
         self.task = make_task(task)
+        if mission is not None and getattr(self.task, "goal", None) == MISSION_GOAL:
+            self.task = make_task(mission.task())
         self.slip = float(slip)
         self.hazard_reward = float(hazard_reward)
         self.sensor_noise = float(sensor_noise)
@@ -151,6 +166,19 @@ class VoxelHomeEnv(gym.Env):
         self._goal_cells = [self._cell_index(*world.landmarks[n]) for n in goals]
         item = getattr(self.task, "item", None)
         self.item_id = BY_NAME[item].id if item else None
+        self._start_held = bool(places) and mission is not None and item in mission.held
+        self.step_reward = float(getattr(self.task, "step_reward", STEP_REWARD))
+        # Cells that end the episode with their own reward (a Malmo mission's ends): cell -> end.
+        self._end_at: dict[int, tuple[float, bool, str]] = {}
+        for end in getattr(self.task, "ends", ()):
+            for x, y in end.cells:
+                if not world.inside(x, y):
+                    raise TaskError(f"end {end.name!r}: cell ({x}, {y}) is outside {world.name!r}")
+                self._end_at.setdefault(self._cell_index(x, y), (float(end.reward), bool(end.success), end.name))
+        self._end_mask = np.zeros(self.n_cells, bool)
+        self._end_reward = np.zeros(self.n_cells)
+        for c, (r, _, _) in self._end_at.items():
+            self._end_mask[c], self._end_reward[c] = True, r
 
         self.action_space = spaces.Discrete(len(Actions))
         self.observation_space = spaces.Dict(
@@ -244,7 +272,7 @@ class VoxelHomeEnv(gym.Env):
             dst = self.places.index(self.task.destination) if self.task.destination else self.places.index(
                 dst_choices[int(rng.integers(len(dst_choices)))]
             )
-            self.p, self.d = src, dst
+            self.p, self.d = (self.held if self._start_held else src), dst
         else:
             self.p = 0
             self.d = self._pick_name(getattr(self.task, "goal", None), self.goals, rng)
@@ -264,11 +292,14 @@ class VoxelHomeEnv(gym.Env):
             u = self._next_uniform()
             if u < self.slip:
                 a = _TURN_LEFT if u < 0.5 * self.slip else _TURN_RIGHT
-        reward, terminated, hazard = STEP_REWARD, False, False
+        reward, terminated, hazard, end = self.step_reward, False, False, None
         if a == _FORWARD:
             self.cell = self._fwd[self.cell * 4 + self.heading]
             self.world.agent_cell = self.world.xy(self.cell)
-            if self._hazard[self.cell]:
+            end = self._end_at.get(self.cell) if self._end_at else None
+            if end is not None:  # a mission's end: its own reward; success only at its best end
+                reward, terminated, hazard = end[0], True, not end[1]
+            elif self._hazard[self.cell]:
                 reward, terminated, hazard = self.hazard_reward, True, True
             elif not self.places and self.cell == self._goal_cells[self.d]:
                 reward, terminated = SUCCESS_REWARD, True
@@ -290,6 +321,8 @@ class VoxelHomeEnv(gym.Env):
         truncated = not terminated and self.steps >= self.max_steps
         distance = self._read_distance()
         info = {"state": self.state, "distance": distance}
+        if end is not None:
+            info["end"] = end[2]
         if hazard:
             info["hazard"] = True
         elif terminated:
@@ -337,7 +370,7 @@ class VoxelHomeEnv(gym.Env):
 
         def outcome(act: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             c2, h2, p2 = cell.copy(), h.copy(), p.copy()
-            r = np.full(S, STEP_REWARD)
+            r = np.full(S, self.step_reward)
             done = np.zeros(S, bool)
             if act == Actions.FORWARD:
                 c2 = fwd[cell, h]
@@ -347,6 +380,9 @@ class VoxelHomeEnv(gym.Env):
                 burnt = hazard[c2]
                 done = done | burnt
                 r[burnt] = self.hazard_reward
+                ends = self._end_mask[c2]
+                done = done | ends
+                r = np.where(ends, self._end_reward[c2], r)
             elif act == Actions.TURN_LEFT:
                 h2 = (h - 1) % 4
             elif act == Actions.TURN_RIGHT:
@@ -381,7 +417,7 @@ class VoxelHomeEnv(gym.Env):
                 rew[:, a, k] = np.where(fresh, r2, 0.0)
                 dn[:, a, k] = fresh & d2
         # Goal cells (navigation) and hazards are terminal: absorbing, worth nothing.
-        at_goal = hazard[cell] | ((cell == goal_cells[d]) if not self.places else False)
+        at_goal = hazard[cell] | self._end_mask[cell] | ((cell == goal_cells[d]) if not self.places else False)
         if at_goal.any():
             nxt[at_goal] = s[at_goal, None, None]
             prob[at_goal] = 0.0
@@ -432,6 +468,7 @@ class VoxelHomeEnv(gym.Env):
         free = np.flatnonzero(~(self.world.blocked | self.world.hazard).T.reshape(-1))  # cell = y * W + x
         if not self.places:
             free = free[free != self._goal_cells[self.d]]
+        free = free[~self._end_mask[free]]
         if free.size == 0:
             raise TaskError(f"{self.world.name!r} has no free cell to start in")
         return int(free[rng.integers(free.size)]), int(rng.integers(4))

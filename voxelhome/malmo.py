@@ -1,23 +1,24 @@
-"""Malmo mission XML import: a mission's drawn arena as a voxelhome World, with the agent's start.
+"""Malmo mission XML import: a mission's arena as a voxelhome World, as Minecraft leaves it.
 
 Why: the SEAPoT paper's experiments ran in Project Malmo (Minecraft). Reading its mission files
 lets the same arenas run here, without Minecraft, under voxelhome's discrete movement. Only what
 discrete movement needs is kept: the three block levels around the agent's feet.
 
 Axes. Malmo x (east) is voxelhome x; Malmo z (south) is voxelhome y; Malmo y (up) is voxelhome z,
-with level 0 the floor under the agent (Malmo y = floor(Placement.y) - 1), level 1 its feet and
-level 2 its head. Malmo yaw 0 faces south, 90 west, 180 north, 270 east. The horizontal extent is
-cropped to the blocks that differ from the world generator's ground at those levels, plus the
-agent's cell; outside it counts as wall, as everywhere in voxelhome.
+with level 0 the floor under the agent, level 1 its feet and level 2 its head. Malmo yaw 0 faces
+south, 90 west, 180 north, 270 east. The horizontal extent is cropped to the blocks that differ
+from the world generator's ground at those levels, plus the agent's cell (and `margin` cells of
+open ground around it); outside it counts as wall, as everywhere in voxelhome.
 
-Read: `FlatWorldGenerator` layers (the ground the drawing is made into), every `DrawingDecorator`
-(`DrawCuboid`, `DrawBlock`, `DrawLine`, `DrawSphere`, `DrawItem`, and `DrawContainer` as its
-block), `AgentStart/Placement` and `AgentStart/Inventory`, `About/Summary`. Lava is a hazard in
-voxelhome too: stepping onto it ends the episode (`VoxelHomeEnv.hazard_reward`, -100 as in the
-cliff-walking missions). Everything else that changes the world (other decorators and Draw
-elements, other world generators, block types voxelhome lacks, falling, water) gives one
-`MalmoImportWarning` per kind, also kept in `Mission.warnings`. A file that cannot be imported
-raises `MalmoError` naming it.
+What Minecraft does after drawing is done here too: the agent falls from its Placement to the
+first block that holds it, and so does every DrawItem. A MazeDecorator is generated from its own
+parameters (not Malmo's exact draw) and moves the agent to its start block. The first agent's
+mission ends (AgentQuitFromTouchingBlockType, AgentQuitFromReachingPosition, dying in lava) and
+their rewards (RewardForTouchingBlockType, RewardForReachingPosition, RewardForMissionEnd,
+RewardForSendingCommand) become the terminal cells of `Mission.task()`, the task of
+`goal = "mission"`. Everything the importer cannot represent gives one `MalmoImportWarning` per
+kind, also kept in `Mission.warnings`; a file that cannot be imported raises one `MalmoError`
+line naming it (with the notes collected before the problem). docs/malmo.md has the full list.
 """
 
 from __future__ import annotations
@@ -26,15 +27,17 @@ import math
 import re
 import warnings
 import xml.etree.ElementTree as ET
-from collections import Counter
-from dataclasses import dataclass
+from collections import Counter, deque
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
+from scipy import ndimage
 
 from voxelhome.blocks import AIR, BY_NAME
 from voxelhome.errors import MalmoError
+from voxelhome.tasks import MissionEnd
 from voxelhome.world import FEET, HEADING_DX, HEADING_DY, Heading, World
 
 # Malmo block name -> voxelhome block name, where voxelhome has the block or a close stand-in.
@@ -66,6 +69,7 @@ _PASSABLE = set(
 )
 ITEM_NAMES: dict[str, str] = {"diamond": "diamond", "apple": "apple", "book": "book"}
 UNMODELLED_HAZARDS = ("water",)  # walkable here; lava is modelled (blocks.HAZARDS)
+_DEADLY = ("lava", "flowing_lava")  # touching them kills the agent, which ends a Malmo mission
 
 # Numeric block ids in FlatWorldGenerator strings (Minecraft 1.8-1.12).
 _FLAT_IDS = {
@@ -76,9 +80,17 @@ _FLAT_IDS = {
     133: "emerald_block", 152: "redstone_block", 159: "stained_hardened_clay", 172: "hardened_clay",
 }
 DEFAULT_FLAT = "3;7,2*3,2;1;village"  # Malmo's default generatorString
-MAX_SIDE = 2048  # largest drawing (blocks per side, at the agent's levels) the importer allocates
+# Largest world (blocks per side, margin included) the importer builds: VoxelHomeEnv's distance
+# sensor and per-cell tables grow with side^3 and side^2, and at 512 building the env already
+# takes about 2 s (docs/malmo.md has the measurements).
+MAX_SIDE = 512
+WORLD_LIMIT = 30_000_000  # Minecraft's world border is at +-29,999,984; coordinates beyond are refused
+BUILD_HEIGHT = 256  # blocks exist at y 0..255 (Minecraft 1.11, Malmo's version)
+MAX_MAZE_CELLS = 10_000  # cells of a MazeDecorator the importer generates
 MARKER_MAX_CELLS = 3  # a block type drawn on at most this many cells marks a place: a landmark
 _HEADING_OF_YAW = (2, 3, 0, 1)  # yaw 0, 90, 180, 270 -> south, west, north, east
+_XS_INT = re.compile(r"\s*[+-]?[0-9]+\s*")
+_XS_DECIMAL = re.compile(r"\s*[+-]?([0-9]+(\.[0-9]*)?|\.[0-9]+)\s*")
 
 
 class MalmoImportWarning(UserWarning):
@@ -95,10 +107,10 @@ class InventoryItem(NamedTuple):
 
 @dataclass(frozen=True)
 class Mission:
-    """An imported mission: the world, the agent's start pose and what was left out.
+    """An imported mission: the world, the agent's start pose, its ends and what was left out.
 
     `origin` is the Malmo (x, z) of voxelhome cell (0, 0); `feet_y` is the Malmo y of level 1
-    (the floor is `feet_y - 1`, the head `feet_y + 1`).
+    (the floor is `feet_y - 1`, the head `feet_y + 1`), after the agent's fall.
     """
 
     path: Path
@@ -109,6 +121,10 @@ class Mission:
     inventory: tuple[InventoryItem, ...]
     warnings: tuple[str, ...]
     summary: str  # the mission's About/Summary text
+    ends: tuple[MissionEnd, ...] = ()
+    step_reward: float = 0.0  # RewardForSendingCommand's reward, 0 without one (as in Malmo)
+    goal: str | None = None  # the landmark of the mission's best end
+    held: tuple[str, ...] = ()  # voxelhome items of the start inventory
 
     def to_malmo(self, x: int, y: int) -> tuple[int, int]:
         """The Malmo block (x, z) of voxelhome cell (x, y)."""
@@ -117,6 +133,21 @@ class Mission:
     def from_malmo(self, x: float, z: float) -> tuple[int, int]:
         """The voxelhome cell (x, y) holding Malmo position (x, z) (maybe outside the world)."""
         return math.floor(x) - self.origin[0], math.floor(z) - self.origin[1]
+
+    def task(self) -> dict:
+        """The mission's own task as a voxelhome task dict: navigate to `goal`, end where it ends.
+
+        Raises:
+            MalmoError: the mission has no end with a positive reward that voxelhome can reach.
+        """
+        if self.goal is None:
+            ends = ", ".join(f"{e.name} ({e.reward:g})" for e in self.ends) or "none"
+            raise MalmoError(
+                f"{self.path}: the mission has no goal voxelhome can model (no walkable cell ends it with a "
+                f"positive reward; ends: {ends}); give a task of your own"
+            )
+        return {"kind": "navigate", "goal": self.goal, "step_reward": self.step_reward,
+                "ends": [e.as_dict() for e in self.ends]}
 
     def describe(self) -> str:
         """One line: size, start, landmarks, number of warnings."""
@@ -129,34 +160,31 @@ class Mission:
         )
 
 
-def load_mission(path: str | Path) -> Mission:
+def load_mission(path: str | Path, margin: int = 0) -> Mission:
     """Read a Malmo mission file into a voxelhome World with the agent's start pose.
 
+    Args:
+        path: the mission XML.
+        margin: cells of the generator's ground kept around the drawing (open ground where the
+            floor continues past it; 0 makes everything outside the drawing wall).
+
     Raises:
-        MalmoError: missing file, not XML, not a <Mission>, no DrawingDecorator, no
-            AgentSection/AgentStart/Placement, a bad attribute, or a start inside a block.
+        MalmoError: one line: missing file, not XML, not a <Mission>, nothing drawn, no fixed
+            Placement, a bad attribute, a start inside a block, or a world too large.
     """
+    if isinstance(margin, bool) or not isinstance(margin, (int, np.integer)) or not 0 <= margin <= MAX_SIDE:
+        raise MalmoError(f"margin must be a whole number of cells 0..{MAX_SIDE}, got {margin!r}")
     path, root = _read_root(path)
-    decorators = _find_all(root, "DrawingDecorator")
-    if not decorators:
-        raise MalmoError(_no_drawing_message(path, root))
-    agent = _agent_section(root, path)
     notes: list[str] = []
-    if len(_children(root, "AgentSection")) > 1:
-        notes.append(f"{len(_children(root, 'AgentSection'))} agents; only the first is imported")
-    x, y_feet, z, heading = _placement(agent, path, notes)
-    world, origin = _build_world(path, root, decorators, (x, y_feet, z), notes)
-    start = (x - origin[0], z - origin[1], heading)
-    if world.is_blocked(start[0], start[1]):
-        raise MalmoError(f"{path}: the agent starts inside a solid block at Malmo ({x}, {y_feet}, {z})")
-    world.landmarks = {"start": start[:2], **world.landmarks}
-    _note_hazards(world, start[:2], notes)
-    messages = tuple(f"{path.name}: {n}" for n in dict.fromkeys(notes))
-    for message in messages:
+    try:
+        mission = _load(path, root, int(margin), notes)
+    except MalmoError as exc:
+        if notes:  # what the importer already knew is part of the answer
+            raise MalmoError(f"{exc} (noted before: {'; '.join(dict.fromkeys(notes))})") from None
+        raise
+    for message in mission.warnings:
         warnings.warn(message, MalmoImportWarning, stacklevel=2)
-    summary = _find(root, "About", "Summary")
-    text = (summary.text or "").strip() if summary is not None else ""
-    return Mission(path, world, start, origin, y_feet, _inventory(agent, path), messages, text)
+    return mission
 
 
 def read_inventory(path: str | Path) -> tuple[InventoryItem, ...]:
@@ -165,17 +193,46 @@ def read_inventory(path: str | Path) -> tuple[InventoryItem, ...]:
     return _inventory(_agent_section(root, path), path)
 
 
+def _load(path: Path, root: ET.Element, margin: int, notes: list[str]) -> Mission:
+    handlers = _find(root, "ServerSection", "ServerHandlers")
+    agent = _agent_section(root, path)
+    if len(_children(root, "AgentSection")) > 1:
+        notes.append(f"{len(_children(root, 'AgentSection'))} agents; only the first is imported")
+    layers = _generator_layers(handlers, notes)
+    shapes, items, maze = _read_handlers(path, root, handlers, notes)
+    if maze is None:
+        x, y, z, heading = _placement(agent, path, notes)
+    else:  # MazeDecorator overwrites the Placement, keeping its yaw
+        x, y, z = maze.start
+        heading = _placement(agent, path, notes)[3] if _find(agent, "AgentStart", "Placement") is not None else 2
+    cx, cz = math.floor(x), math.floor(z)
+    feet = _settle(path, _column(layers, shapes, cx, cz), cx, math.floor(y), cz, notes)
+    items = _drop_items(items, layers, shapes, feet, notes)
+    built = _build_world(path, layers, shapes, items, (cx, feet, cz), margin, notes)
+    world, origin, codes, palette = built
+    start = (cx - origin[0], cz - origin[1], heading)
+    world.landmarks = {"start": start[:2], **world.landmarks}
+    inventory = _inventory(agent, path)
+    held = _apply_inventory(inventory, notes)
+    ends, step_reward, goal = _mission_ends(path, agent, maze, world, codes, palette, origin, feet, start, notes)
+    _note_hazards(world, start[:2], notes)
+    messages = tuple(f"{path.name}: {n}" for n in dict.fromkeys(notes))
+    summary = _find(root, "About", "Summary")
+    text = (summary.text or "").strip() if summary is not None else ""
+    return Mission(path, world, start, origin, feet, inventory, messages, text, ends, step_reward, goal, held)
+
+
 # -- XML ---------------------------------------------------------------------------------------
 def _local(tag: object) -> str:
     """An element's tag without its namespace (comments and the like give '')."""
     return tag.rsplit("}", 1)[-1] if isinstance(tag, str) else ""
 
 
-def _children(el: ET.Element, name: str) -> list[ET.Element]:
-    return [c for c in el if _local(c.tag) == name]
+def _children(el: ET.Element | None, name: str) -> list[ET.Element]:
+    return [] if el is None else [c for c in el if _local(c.tag) == name]
 
 
-def _find(el: ET.Element, *names: str) -> ET.Element | None:
+def _find(el: ET.Element | None, *names: str) -> ET.Element | None:
     """The first element down the path of local names, or None."""
     for name in names:
         found = _children(el, name)
@@ -185,17 +242,13 @@ def _find(el: ET.Element, *names: str) -> ET.Element | None:
     return el
 
 
-def _find_all(root: ET.Element, name: str) -> list[ET.Element]:
-    return [e for e in root.iter() if _local(e.tag) == name]
-
-
 def _read_root(path: str | Path) -> tuple[Path, ET.Element]:
     path = Path(path)
     if not path.is_file():
         raise MalmoError(f"{path}: no such Malmo mission file")
     try:
         root = ET.parse(path).getroot()
-    except ET.ParseError as exc:
+    except ET.ParseError as exc:  # expat refuses entity expansion bombs and external entities too
         raise MalmoError(f"{path}: not a readable XML file ({exc})") from None
     if _local(root.tag) != "Mission":
         raise MalmoError(f"{path}: the root element is <{_local(root.tag)}>, not a Malmo <Mission>")
@@ -206,8 +259,8 @@ def _no_drawing_message(path: Path, root: ET.Element) -> str:
     others = sorted({_local(e.tag) for e in root.iter() if _local(e.tag).endswith("Decorator")})
     uses = f" (it uses {', '.join(others)}, which the importer does not read)" if others else ""
     return (
-        f"{path}: no DrawingDecorator in ServerSection/ServerHandlers, so the mission draws no arena "
-        f"to import{uses}; the importer needs a DrawingDecorator"
+        f"{path}: no DrawingDecorator or MazeDecorator in ServerSection/ServerHandlers, so the mission "
+        f"draws no arena to import{uses}; the importer needs a DrawingDecorator"
     )
 
 
@@ -219,22 +272,33 @@ def _agent_section(root: ET.Element, path: Path) -> ET.Element:
 
 
 def _number(el: ET.Element, name: str, where: str, default: float | None = None) -> float:
+    """An xs:decimal attribute: digits and a point only (no exponent, NaN or infinity)."""
     raw = el.get(name)
     if raw is None:
         if default is None:
             raise MalmoError(f"{where} has no {name!r} attribute")
         return default
-    try:
-        return float(raw)
-    except ValueError:
-        raise MalmoError(f"{where}: {name}={raw!r} is not a number") from None
+    if not _XS_DECIMAL.fullmatch(raw):
+        raise MalmoError(f"{where}: {name}={raw!r} is not a number (xs:decimal: digits and a point)")
+    value = float(raw)
+    if not math.isfinite(value) or abs(value) > WORLD_LIMIT:
+        raise MalmoError(f"{where}: {name}={raw!r} is outside Minecraft's world (at most {WORLD_LIMIT:,})")
+    return value
 
 
 def _int(el: ET.Element, name: str, where: str, default: int | None = None) -> int:
-    value = _number(el, name, where, None if default is None else float(default))
-    if not value.is_integer():
-        raise MalmoError(f"{where}: {name}={el.get(name)!r} is not an integer")
-    return int(value)
+    """An xs:int attribute, also bounded by Minecraft's world border (WORLD_LIMIT)."""
+    raw = el.get(name)
+    if raw is None:
+        if default is None:
+            raise MalmoError(f"{where} has no {name!r} attribute")
+        return default
+    if not _XS_INT.fullmatch(raw):
+        raise MalmoError(f"{where}: {name}={raw!r} is not an integer (xs:int: digits only)")
+    value = int(raw)
+    if abs(value) > WORLD_LIMIT:
+        raise MalmoError(f"{where}: {name}={raw!r} is outside Minecraft's world (at most {WORLD_LIMIT:,})")
+    return value
 
 
 def _type(el: ET.Element, where: str, attr: str = "type") -> str:
@@ -244,9 +308,14 @@ def _type(el: ET.Element, where: str, attr: str = "type") -> str:
     return value.removeprefix("minecraft:")
 
 
+def _types(el: ET.Element, where: str) -> list[str]:
+    """A BlockList attribute: block types separated by spaces."""
+    return [t.removeprefix("minecraft:") for t in _type(el, where).split()]
+
+
 # -- agent ---------------------------------------------------------------------------------------
-def _placement(agent: ET.Element, path: Path, notes: list[str]) -> tuple[int, int, int, int]:
-    """Malmo block (x, y_feet, z) of the agent and its voxelhome heading."""
+def _placement(agent: ET.Element, path: Path, notes: list[str]) -> tuple[float, float, float, int]:
+    """Malmo position (x, y, z) of the agent and its voxelhome heading."""
     placement = _find(agent, "AgentStart", "Placement")
     if placement is None:
         raise MalmoError(
@@ -259,7 +328,41 @@ def _placement(agent: ET.Element, path: Path, notes: list[str]) -> tuple[int, in
     quarter = math.floor(yaw / 90.0 + 0.5)
     if abs(yaw - 90.0 * quarter) > 1e-6:
         notes.append(f"yaw {yaw:g} rounded to {90 * (quarter % 4)} (discrete headings only)")
-    return math.floor(x), math.floor(y), math.floor(z), _HEADING_OF_YAW[quarter % 4]
+    return x, y, z, _HEADING_OF_YAW[quarter % 4]
+
+
+def _settle(path: Path, column: list[str], x: int, feet: int, z: int, notes: list[str]) -> int:
+    """The agent's feet y after it falls, as in Minecraft, to the first block that holds it."""
+    where = f"{path}: the agent starts"
+
+    def at(y: int) -> str:
+        return column[y] if 0 <= y < BUILD_HEIGHT else "air"
+
+    if _solid(at(feet)):
+        raise MalmoError(f"{where} with its feet inside a solid block ({at(feet)}) at Malmo ({x}, {feet}, {z})")
+    landed = min(feet, BUILD_HEIGHT)
+    while landed > 0 and not _holds(at(landed - 1)):
+        landed -= 1
+    if landed == 0:
+        raise MalmoError(f"{where} at Malmo ({x}, {feet}, {z}) above no block at all: it would fall out of the world")
+    if _solid(at(landed + 1)):
+        raise MalmoError(
+            f"{where} at Malmo ({x}, {feet}, {z}) and stands at y={landed} with its head inside a solid block "
+            f"({at(landed + 1)}) at Malmo ({x}, {landed + 1}, {z})"
+        )
+    if landed != feet:
+        notes.append(f"the agent is placed {feet - landed} block(s) above the floor; dropped to y={landed}")
+    return landed
+
+
+def _solid(name: str) -> bool:
+    """Blocks the agent's body (a full cube as far as movement goes)."""
+    return name not in _FLUIDS and name not in _PASSABLE
+
+
+def _holds(name: str) -> bool:
+    """Something falling stops on it (carpets and fluids too, as voxelhome walks on them)."""
+    return name != "air" and name not in _PASSABLE
 
 
 def _inventory(agent: ET.Element, path: Path) -> tuple[InventoryItem, ...]:
@@ -274,21 +377,32 @@ def _inventory(agent: ET.Element, path: Path) -> tuple[InventoryItem, ...]:
     return tuple(items)
 
 
+def _apply_inventory(inventory: tuple[InventoryItem, ...], notes: list[str]) -> tuple[str, ...]:
+    """The voxelhome items of the start inventory; one note on what cannot be carried."""
+    held = tuple(dict.fromkeys(ITEM_NAMES[i.type] for i in inventory if i.type in ITEM_NAMES))
+    rest = sorted({i.type for i in inventory if i.type not in ITEM_NAMES})
+    if rest:
+        notes.append(
+            f"start inventory not applied: voxelhome has no {', '.join(rest)} (its agent carries only a "
+            f"pick-and-place task's item" + (f"; {', '.join(held)} is held when the task carries it)" if held else ")")
+        )
+    return held
+
+
 # -- world generator -------------------------------------------------------------------------------
-def _background(root: ET.Element, y0: int, notes: list[str]) -> tuple[str, str, str]:
-    """The Malmo block at each of the three levels before anything is drawn."""
-    flat = _find_all(root, "FlatWorldGenerator")
+def _generator_layers(handlers: ET.Element | None, notes: list[str]) -> list[str]:
+    """The Malmo block at each y (bottom up) before anything is drawn; above them, air."""
+    flat = _children(handlers, "FlatWorldGenerator")
     if not flat:
-        found = sorted({_local(e.tag) for e in root.iter() if _local(e.tag).endswith("Generator")})
+        found = sorted({_local(e.tag) for e in (handlers if handlers is not None else []) if _local(e.tag).endswith("Generator")})
         notes.append(f"{', '.join(found) or 'no world generator'}: not modelled; undrawn space is air")
-        return ("air", "air", "air")
+        return []
     spec = flat[0].get("generatorString") or DEFAULT_FLAT
     try:
-        layers = _flat_layers(spec)
+        return _flat_layers(spec)[:BUILD_HEIGHT]
     except ValueError:
-        notes.append(f"cannot read FlatWorldGenerator generatorString {spec!r}; undrawn space is air")
-        return ("air", "air", "air")
-    return tuple(layers[y] if 0 <= y < len(layers) else "air" for y in range(y0, y0 + 3))
+        notes.append(f"cannot read FlatWorldGenerator generatorString {spec[:80]!r}; undrawn space is air")
+        return []
 
 
 def _flat_layers(spec: str) -> list[str]:
@@ -298,32 +412,212 @@ def _flat_layers(spec: str) -> list[str]:
         raise ValueError(spec)
     layers: list[str] = []
     for token in parts[1].split(","):
-        match = re.fullmatch(r"\s*(?:(\d+)[*x])?\s*(?:minecraft:)?([a-z_]+|\d+)(?::\d+)?\s*", token)
+        match = re.fullmatch(r"\s*(?:(\d{1,4})[*x])?\s*(?:minecraft:)?([a-z_]+|\d{1,4})(?::\d+)?\s*", token)
         if match is None:
             raise ValueError(token)
         count, block = int(match.group(1) or 1), match.group(2)
         name = _FLAT_IDS.get(int(block), f"block#{block}") if block.isdigit() else block
-        layers += [name] * count
+        layers += [name] * min(count, BUILD_HEIGHT)
+        if len(layers) >= BUILD_HEIGHT:
+            break
     return layers
 
 
 # -- drawing ---------------------------------------------------------------------------------------
+# Each shape is clipped analytically: `bounds` gives its plan extent at some levels without
+# listing a voxel, `paint` fills only the part inside the canvas, `paint_column` one column.
 @dataclass
-class _Shape:
-    """Voxels of one Malmo block type: a full box (points None) or listed points, Malmo coords."""
+class _Canvas:
+    """The Malmo blocks at the agent's three levels over the world's extent (Malmo coords)."""
+
+    codes: np.ndarray  # int32 (w, d, 3)
+    x0: int
+    z0: int
+    y0: int
+
+    @property
+    def x1(self) -> int:
+        return self.x0 + self.codes.shape[0] - 1
+
+    @property
+    def z1(self) -> int:
+        return self.z0 + self.codes.shape[1] - 1
+
+    @property
+    def y1(self) -> int:
+        return min(self.y0 + 2, BUILD_HEIGHT - 1)
+
+
+@dataclass
+class _Cuboid:
+    type: str
+    lo: tuple[int, int, int]  # x, y, z, inclusive
+    hi: tuple[int, int, int]
+
+    def bounds(self, ylo: int, yhi: int) -> tuple[int, int, int, int] | None:
+        if self.hi[1] < ylo or self.lo[1] > yhi:
+            return None
+        return self.lo[0], self.hi[0], self.lo[2], self.hi[2]
+
+    def paint(self, canvas: _Canvas, codes: dict[str, int]) -> None:
+        xa, xb = max(self.lo[0], canvas.x0), min(self.hi[0], canvas.x1)
+        za, zb = max(self.lo[2], canvas.z0), min(self.hi[2], canvas.z1)
+        ya, yb = max(self.lo[1], canvas.y0), min(self.hi[1], canvas.y1)
+        if xa <= xb and za <= zb and ya <= yb:
+            canvas.codes[xa - canvas.x0 : xb - canvas.x0 + 1, za - canvas.z0 : zb - canvas.z0 + 1,
+                         ya - canvas.y0 : yb - canvas.y0 + 1] = codes[self.type]
+
+    def paint_column(self, column: list[str], x: int, z: int) -> None:
+        if self.lo[0] <= x <= self.hi[0] and self.lo[2] <= z <= self.hi[2]:
+            ya, yb = max(self.lo[1], 0), min(self.hi[1], BUILD_HEIGHT - 1)
+            if ya <= yb:
+                column[ya : yb + 1] = [self.type] * (yb - ya + 1)
+
+    def types(self) -> tuple[str, ...]:
+        return (self.type,)
+
+
+@dataclass
+class _Sphere:
+    """Malmo's DrawSphere: the blocks with (dx^2 + dy^2 + dz^2) <= radius^2."""
 
     type: str
-    lo: np.ndarray  # (3,) x, y, z
-    hi: np.ndarray
-    points: np.ndarray | None = None  # (k, 3)
+    centre: tuple[int, int, int]
+    radius: int
+
+    def bounds(self, ylo: int, yhi: int) -> tuple[int, int, int, int] | None:
+        cx, cy, cz = self.centre
+        dy = 0 if ylo <= cy <= yhi else min(abs(ylo - cy), abs(yhi - cy))
+        if self.radius < 0 or dy > self.radius:
+            return None
+        h = math.isqrt(self.radius**2 - dy * dy)
+        return cx - h, cx + h, cz - h, cz + h
+
+    def paint(self, canvas: _Canvas, codes: dict[str, int]) -> None:
+        cx, cy, cz = self.centre
+        for y in range(canvas.y0, canvas.y1 + 1):
+            rr = self.radius**2 - (y - cy) ** 2
+            if self.radius < 0 or rr < 0:
+                continue
+            h = math.isqrt(rr)
+            for x in range(max(cx - h, canvas.x0), min(cx + h, canvas.x1) + 1):  # one row of z per x
+                hz = math.isqrt(rr - (x - cx) ** 2)
+                za, zb = max(cz - hz, canvas.z0), min(cz + hz, canvas.z1)
+                if za <= zb:
+                    canvas.codes[x - canvas.x0, za - canvas.z0 : zb - canvas.z0 + 1, y - canvas.y0] = codes[self.type]
+
+    def paint_column(self, column: list[str], x: int, z: int) -> None:
+        cx, cy, cz = self.centre
+        rr = self.radius**2 - (x - cx) ** 2 - (z - cz) ** 2
+        if self.radius >= 0 and rr >= 0:
+            h = math.isqrt(rr)
+            ya, yb = max(cy - h, 0), min(cy + h, BUILD_HEIGHT - 1)
+            if ya <= yb:
+                column[ya : yb + 1] = [self.type] * (yb - ya + 1)
+
+    def types(self) -> tuple[str, ...]:
+        return (self.type,)
 
 
-def _box(type_: str, a: tuple[int, int, int], b: tuple[int, int, int]) -> _Shape:
-    return _Shape(type_, np.minimum(a, b), np.maximum(a, b))
+class _Line:
+    """Malmo's DrawLine: float32 steps along the longest axis, rounded half up, and an extra
+    block (x, y, previous z) where both x and z change, so that the line is 4-connected in plan.
+
+    Every coordinate is monotonic in the step index, so the steps inside any box form an
+    interval found by bisection: a line of any length costs only the blocks that are kept.
+    """
+
+    def __init__(self, type_: str, steptype: str, a: tuple[int, int, int], b: tuple[int, int, int]) -> None:
+        self.type, self.steptype = type_, steptype
+        self.a = np.array(a, dtype=np.float32)
+        d = np.array([b[k] - a[k] for k in range(3)], dtype=np.float32)  # Java: (float)(x2 - x1)
+        self.steps = max(int(np.abs(d).max()), 1)
+        self.d = d / np.float32(self.steps)
+
+    def coords(self, i: np.ndarray) -> np.ndarray:
+        """(n, 3) blocks of steps `i`, as Malmo's Math.round(x1 + (float)i * dx)."""
+        f = np.asarray(i).astype(np.float32)[:, None]
+        return np.floor(self.a + f * self.d + np.float32(0.5)).astype(np.int64)
+
+    def _coord(self, i: int, k: int) -> int:
+        return int(self.coords(np.array([i]))[0, k])
+
+    def _interval(self, k: int, lo: int, hi: int) -> tuple[int, int]:
+        """The steps whose coordinate k lies in [lo, hi] (empty when first > last)."""
+        n = self.steps
+        if self.d[k] >= 0:
+            first = _first(lambda i: self._coord(i, k) >= lo, n)
+            last = _first(lambda i: self._coord(i, k) > hi, n) - 1
+        else:
+            first = _first(lambda i: self._coord(i, k) <= hi, n)
+            last = _first(lambda i: self._coord(i, k) < lo, n) - 1
+        return first, last
+
+    def bounds(self, ylo: int, yhi: int) -> tuple[int, int, int, int] | None:
+        first, last = self._interval(1, ylo, yhi)
+        if first > last:
+            return None
+        ends = self.coords(np.array([max(first - 1, 0), first, last]))
+        return int(ends[1:, 0].min()), int(ends[1:, 0].max()), int(ends[:, 2].min()), int(ends[:, 2].max())
+
+    def points(self, lo: tuple[int, int, int] | None = None, hi: tuple[int, int, int] | None = None):
+        """(pts (m, 3), is_step (m,)) in drawing order, only those inside the box lo..hi."""
+        first, last = 0, self.steps
+        if lo is not None:
+            for k in (0, 1):
+                a, b = self._interval(k, lo[k], hi[k])
+                first, last = max(first, a), min(last, b)
+            a, b = self._interval(2, lo[2], hi[2])  # an extra block has the previous step's z
+            first, last = max(first, a), min(last, b + 1)
+        if first > last:
+            return np.zeros((0, 3), np.int64), np.zeros(0, bool)
+        i = np.arange(first, last + 1)
+        main, prev = self.coords(i), self.coords(np.maximum(i - 1, 0))
+        extra = np.stack([main[:, 0], main[:, 1], prev[:, 2]], axis=1)
+        has_extra = (main[:, 0] != prev[:, 0]) & (main[:, 2] != prev[:, 2])
+        step = main[:, 1] != prev[:, 1]
+        pts = np.stack([main, extra], axis=1).reshape(-1, 3)
+        keep = np.stack([np.ones_like(has_extra), has_extra], axis=1).reshape(-1)
+        steps = np.repeat(step, 2)
+        pts, steps = pts[keep], steps[keep]
+        if lo is not None:
+            inside = ((pts >= np.array(lo)) & (pts <= np.array(hi))).all(axis=1)
+            pts, steps = pts[inside], steps[inside]
+        return pts, steps
+
+    def paint(self, canvas: _Canvas, codes: dict[str, int]) -> None:
+        pts, step = self.points((canvas.x0, canvas.y0, canvas.z0), (canvas.x1, canvas.y1, canvas.z1))
+        if len(pts):
+            value = np.where(step, codes[self.steptype], codes[self.type])
+            canvas.codes[pts[:, 0] - canvas.x0, pts[:, 2] - canvas.z0, pts[:, 1] - canvas.y0] = value
+
+    def paint_column(self, column: list[str], x: int, z: int) -> None:
+        pts, step = self.points((x, 0, z), (x, BUILD_HEIGHT - 1, z))
+        for (_, y, _), s in zip(pts.tolist(), step.tolist()):
+            column[y] = self.steptype if s else self.type
+
+    def types(self) -> tuple[str, ...]:
+        return (self.type, self.steptype)
 
 
-def _points(type_: str, pts: np.ndarray) -> _Shape:
-    return _Shape(type_, pts.min(axis=0), pts.max(axis=0), pts)
+def _first(pred, n: int) -> int:
+    """The smallest i in 0..n with pred(i) (pred monotonic: False then True), or n + 1."""
+    lo, hi = 0, n + 1
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if pred(mid):
+            hi = mid
+        else:
+            lo = mid + 1
+    return lo
+
+
+def line_points(a: tuple[int, int, int], b: tuple[int, int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """The voxels Malmo's DrawLine fills from a to b, and which of them are steps (y changed)."""
+    return _Line("line", "step", a, b).points()
+
+
+_Shape = _Cuboid | _Sphere | _Line
 
 
 def _xyz(el: ET.Element, where: str, suffix: str = "") -> tuple[int, int, int]:
@@ -334,51 +628,22 @@ def _draw_block(el: ET.Element, where: str, notes: list[str]) -> list[_Shape]:
     if _local(el.tag) == "DrawContainer":
         notes.append("DrawContainer: drawn as its block; its contents are not imported")
     p = _xyz(el, where)
-    return [_box(_type(el, where), p, p)]
+    return [_Cuboid(_type(el, where), p, p)]
 
 
 def _draw_cuboid(el: ET.Element, where: str, notes: list[str]) -> list[_Shape]:
-    return [_box(_type(el, where), _xyz(el, where, "1"), _xyz(el, where, "2"))]
+    a, b = _xyz(el, where, "1"), _xyz(el, where, "2")
+    return [_Cuboid(_type(el, where), tuple(map(min, a, b)), tuple(map(max, a, b)))]
 
 
 def _draw_sphere(el: ET.Element, where: str, notes: list[str]) -> list[_Shape]:
-    c = np.array(_xyz(el, where))
-    r = _int(el, "radius", where)
-    offsets = np.stack(np.meshgrid(*[np.arange(-r, r + 1)] * 3, indexing="ij"), -1).reshape(-1, 3)
-    inside = offsets[(offsets**2).sum(axis=1) <= r * r]
-    return [_points(_type(el, where), c + inside)] if inside.size else []
+    return [_Sphere(_type(el, where), _xyz(el, where), _int(el, "radius", where))]
 
 
 def _draw_line(el: ET.Element, where: str, notes: list[str]) -> list[_Shape]:
-    pts, step = line_points(_xyz(el, where, "1"), _xyz(el, where, "2"))
     main = _type(el, where)
     steptype = _type(el, where, "steptype") if el.get("steptype") else main
-    shapes = [_points(main, pts[~step])]
-    if step.any():
-        shapes.append(_points(steptype, pts[step]))
-    return shapes
-
-
-def line_points(a: tuple[int, int, int], b: tuple[int, int, int]) -> tuple[np.ndarray, np.ndarray]:
-    """The voxels Malmo's DrawLine fills from a to b, and which of them are steps (y changed).
-
-    Malmo rounds (float32, half up) along the longest axis and adds (x, y, previous z) where both
-    x and z change, so the line is 4-connected in plan.
-    """
-    d = np.float32(b) - np.float32(a)
-    steps = max(int(np.abs(d).max()), 1)
-    d = d / np.float32(steps)
-    out, step = [], []
-    prev = a
-    for i in range(steps + 1):
-        x, y, z = (int(np.floor(np.float32(a[k]) + np.float32(i) * d[k] + np.float32(0.5))) for k in range(3))
-        out.append((x, y, z))
-        step.append(y != prev[1])
-        if x != prev[0] and z != prev[2]:
-            out.append((x, y, prev[2]))
-            step.append(y != prev[1])
-        prev = (x, y, z)
-    return np.array(out, dtype=np.int64), np.array(step, dtype=bool)
+    return [_Line(main, steptype, _xyz(el, where, "1"), _xyz(el, where, "2"))]
 
 
 _DRAWERS = {
@@ -394,35 +659,100 @@ _NOT_IMPORTED = {
 }
 
 
-def _read_drawing(
-    path: Path, decorators: list[ET.Element], notes: list[str]
-) -> tuple[list[_Shape], list[tuple[str, tuple[int, int, int]]]]:
-    """Shapes in drawing order and items (type, Malmo x, y, z) from every DrawingDecorator."""
+Item = tuple[str, tuple[int, int, int]]  # Malmo type, Malmo (x, y, z)
+
+
+def _read_handlers(path: Path, root: ET.Element, handlers: ET.Element | None, notes: list[str]):
+    """Shapes in drawing order, items, and the maze, from ServerHandlers' own decorators only.
+
+    An AnimationDecorator's nested DrawingDecorator is relative to the moving animation, so it
+    is not read as part of the arena.
+    """
+    shapes: list[_Shape] = []
+    items: list[Item] = []
+    maze: _Maze | None = None
+    drawings = 0
+    for el in handlers if handlers is not None else []:
+        tag = _local(el.tag)
+        if tag == "DrawingDecorator":
+            drawings += 1
+            s, i = _read_drawing(path, el, drawings, notes)
+            shapes += s
+            items += i
+        elif tag == "MazeDecorator":
+            if maze is not None:
+                notes.append("a second MazeDecorator is not imported")
+                continue
+            maze = _read_maze(path, el, notes)
+            shapes += maze.shapes
+        elif tag == "AnimationDecorator":
+            notes.append("<AnimationDecorator> is not modelled: the blocks it draws move over time, so "
+                         "they are left out")
+        elif tag.endswith("Decorator"):
+            notes.append(f"<{tag}> is not supported by the importer; the blocks it would add are missing")
+    if not drawings and maze is None:
+        raise MalmoError(_no_drawing_message(path, root))
+    return shapes, items, maze
+
+
+def _read_drawing(path: Path, decorator: ET.Element, di: int, notes: list[str]) -> tuple[list[_Shape], list[Item]]:
+    """Shapes in drawing order and items (type, Malmo x, y, z) of one DrawingDecorator."""
     shapes, items, skipped = [], [], Counter()
-    for di, decorator in enumerate(decorators, 1):
-        for i, el in enumerate(decorator, 1):
-            tag = _local(el.tag)
-            where = f"{path}: <{tag}> #{i} of DrawingDecorator {di}"
-            if tag in _DRAWERS:
-                shapes += _DRAWERS[tag](el, where, notes)
-            elif tag == "DrawItem":
-                items.append((_type(el, where), _xyz(el, where)))
-            elif tag:
-                skipped[tag] += 1
+    for i, el in enumerate(decorator, 1):
+        tag = _local(el.tag)
+        where = f"{path}: <{tag}> #{i} of DrawingDecorator {di}"
+        if tag in _DRAWERS:
+            shapes += _DRAWERS[tag](el, where, notes)
+        elif tag == "DrawItem":
+            items.append((_type(el, where), _xyz(el, where)))
+        elif tag:
+            skipped[tag] += 1
     for tag, n in skipped.items():
         why = _NOT_IMPORTED.get(tag, "not supported by the importer")
         notes.append(f"{n} <{tag}> element(s) skipped: {why}")
     return shapes, items
 
 
-def _clip(shape: _Shape, y0: int) -> _Shape | None:
-    """The part of a shape at the three levels y0..y0+2, or None."""
-    if shape.points is None:
-        lo, hi = shape.lo.copy(), shape.hi.copy()
-        lo[1], hi[1] = max(lo[1], y0), min(hi[1], y0 + 2)
-        return _Shape(shape.type, lo, hi) if lo[1] <= hi[1] else None
-    keep = shape.points[(shape.points[:, 1] >= y0) & (shape.points[:, 1] <= y0 + 2)]
-    return _points(shape.type, keep) if len(keep) else None
+def _column(layers: list[str], shapes: list[_Shape], x: int, z: int) -> list[str]:
+    """The Malmo blocks at y 0..255 of column (x, z) after drawing."""
+    column = layers + ["air"] * (BUILD_HEIGHT - len(layers))
+    for shape in shapes:
+        shape.paint_column(column, x, z)
+    return column
+
+
+def _drop_items(items: list[Item], layers: list[str], shapes: list[_Shape], feet: int,
+                notes: list[str]) -> list[tuple[str, tuple[int, int]]]:
+    """Items voxelhome knows that fall, as DrawItem's entities do, to the agent's feet level.
+
+    Returns (voxelhome name, Malmo (x, z)) of each.
+    """
+    unknown = sorted({t for t, _ in items if t not in ITEM_NAMES})
+    if unknown:
+        known = ", ".join(ITEM_NAMES)
+        notes.append(f"items voxelhome does not have, skipped: {', '.join(unknown)} (it knows {known})")
+    columns: dict[tuple[int, int], list[str]] = {}
+    kept, buried, elsewhere = [], 0, Counter()
+    for t, (x, y, z) in items:
+        if t not in ITEM_NAMES:
+            continue
+        column = columns.get((x, z)) or columns.setdefault((x, z), _column(layers, shapes, x, z))
+        y = min(y, BUILD_HEIGHT)
+        if 0 <= y < BUILD_HEIGHT and _solid(column[y]):
+            buried += 1
+            continue
+        while y > 0 and not _holds(column[y - 1]):
+            y -= 1
+        if y == feet:
+            kept.append((ITEM_NAMES[t], (x, z)))
+        else:
+            elsewhere[y] += 1
+    if buried:
+        notes.append(f"{buried} item(s) drawn inside a solid block, skipped")
+    if elsewhere:
+        where = ", ".join(f"{n} at y={y}" for y, n in sorted(elsewhere.items()))
+        notes.append(f"item(s) that fall to another level than the agent's feet (y={feet}) skipped: {where}")
+    return kept
 
 
 class _Palette:
@@ -430,106 +760,81 @@ class _Palette:
 
     def __init__(self) -> None:
         self.names: list[str] = []
-        self._codes: dict[str, int] = {}
+        self.codes: dict[str, int] = {}
 
     def code(self, name: str) -> int:
-        if name not in self._codes:
-            self._codes[name] = len(self.names)
+        if name not in self.codes:
+            self.codes[name] = len(self.names)
             self.names.append(name)
-        return self._codes[name]
-
-
-@dataclass
-class _Canvas:
-    """The Malmo blocks at the agent's three levels over the drawing's extent."""
-
-    codes: np.ndarray  # int (w, d, 3)
-    x0: int
-    z0: int
-    y0: int
-
-
-def _canvas(path: Path, shapes: list[_Shape], cells: list[tuple[int, int]], y0: int, background: list[int]) -> _Canvas:
-    los = [s.lo[[0, 2]] for s in shapes] + [np.array(c) for c in cells]
-    his = [s.hi[[0, 2]] for s in shapes] + [np.array(c) for c in cells]
-    lo, hi = np.min(los, axis=0), np.max(his, axis=0)
-    w, d = (hi - lo + 1).tolist()
-    if max(w, d) > MAX_SIDE:
-        raise MalmoError(
-            f"{path}: the drawing spans {w} x {d} blocks at the agent's levels; the importer handles "
-            f"up to {MAX_SIDE} per side"
-        )
-    codes = np.empty((w, d, 3), dtype=np.int32)
-    codes[:] = np.asarray(background, dtype=np.int32)
-    return _Canvas(codes, int(lo[0]), int(lo[1]), y0)
-
-
-def _paint(canvas: _Canvas, shape: _Shape, code: int) -> None:
-    off = np.array([canvas.x0, canvas.y0, canvas.z0])
-    if shape.points is None:
-        lo, hi = shape.lo - off, shape.hi - off + 1
-        canvas.codes[lo[0] : hi[0], lo[2] : hi[2], lo[1] : hi[1]] = code
-    else:
-        p = shape.points - off
-        canvas.codes[p[:, 0], p[:, 2], p[:, 1]] = code
+        return self.codes[name]
 
 
 # -- world ---------------------------------------------------------------------------------------------
-def _build_world(
-    path: Path, root: ET.Element, decorators: list[ET.Element], agent: tuple[int, int, int], notes: list[str]
-) -> tuple[World, tuple[int, int]]:
-    """The cropped World and the Malmo (x, z) of its cell (0, 0)."""
-    x, y_feet, z = agent
-    y0 = y_feet - 1
-    _note_other_decorators(root, notes)
+def _build_world(path: Path, layers: list[str], shapes: list[_Shape], items: list[tuple[str, tuple[int, int]]],
+                 agent: tuple[int, int, int], margin: int, notes: list[str]):
+    """The cropped World, the Malmo (x, z) of its cell (0, 0), its Malmo codes and palette."""
+    x, feet, z = agent
+    y0 = feet - 1
+    y1 = min(y0 + 2, BUILD_HEIGHT - 1)
     palette = _Palette()
-    background = [palette.code(n) for n in _background(root, y0, notes)]
-    shapes, items = _read_drawing(path, decorators, notes)
-    shapes = [c for c in (_clip(s, y0) for s in shapes) if c is not None]
-    items = _items_at_levels(items, y0, notes)
-    kept_cells = [(x, z)] + [cell for _, cell in items]  # in the world even where nothing is drawn
-    canvas = _canvas(path, shapes, kept_cells, y0, background)
+    level_names = [layers[y] if 0 <= y < len(layers) else "air" for y in range(y0, y0 + 3)]
+    background = [palette.code(n) for n in level_names]
+    kept = [(x, z)] + [cell for _, cell in items]  # in the world even where nothing is drawn
+    boxes = [b for b in (s.bounds(y0, y1) for s in shapes) if b is not None]
+    boxes += [(cx, cx, cz, cz) for cx, cz in kept]
+    x0, x1 = min(b[0] for b in boxes) - margin, max(b[1] for b in boxes) + margin  # Python ints: no wrap
+    z0, z1 = min(b[2] for b in boxes) - margin, max(b[3] for b in boxes) + margin
+    w, d = x1 - x0 + 1, z1 - z0 + 1
+    if max(w, d) > MAX_SIDE:
+        raise MalmoError(
+            f"{path}: the drawing spans {w:,} x {d:,} blocks at the agent's levels (Malmo y {y0}..{y0 + 2}); "
+            f"the importer builds worlds of up to {MAX_SIDE} per side (the environment's tables and distance "
+            f"sensor grow with the side's square and cube)"
+        )
+    codes = np.empty((w, d, 3), dtype=np.int32)
+    codes[:] = np.asarray(background, dtype=np.int32)
+    canvas = _Canvas(codes, x0, z0, y0)
     for shape in shapes:
-        _paint(canvas, shape, palette.code(shape.type))
-    keep = _crop(canvas, background, kept_cells)
+        for t in shape.types():
+            palette.code(t)
+        shape.paint(canvas, palette.codes)
+    keep = _crop(canvas, background, kept, margin)
     codes = canvas.codes[keep]
-    origin = (canvas.x0 + keep[0].start, canvas.z0 + keep[1].start)
+    origin = (x0 + keep[0].start, z0 + keep[1].start)
     voxels = _voxels(codes, palette, notes)
     local_items = [(t, (ix - origin[0], iz - origin[1])) for t, (ix, iz) in items]
     _place_items(voxels, local_items, notes)
     world = World(voxels, name=path.stem)
+    _note_open_ground(world, level_names, margin, notes)
     world.landmarks = _marker_landmarks(world, codes, palette, background, local_items)
-    return world, origin
+    return world, origin, codes, palette
 
 
-def _note_other_decorators(root: ET.Element, notes: list[str]) -> None:
-    for tag in sorted({_local(e.tag) for e in root.iter() if _local(e.tag).endswith("Decorator")}):
-        if tag != "DrawingDecorator":
-            notes.append(f"<{tag}> is not supported by the importer; the blocks it would add are missing")
-
-
-def _items_at_levels(
-    items: list[tuple[str, tuple[int, int, int]]], y0: int, notes: list[str]
-) -> list[tuple[str, tuple[int, int]]]:
-    """Items voxelhome knows, drawn at the three levels, as (voxelhome name, Malmo (x, z))."""
-    unknown = sorted({t for t, _ in items if t not in ITEM_NAMES})
-    if unknown:
-        known = ", ".join(ITEM_NAMES)
-        notes.append(f"items voxelhome does not have, skipped: {', '.join(unknown)} (it knows {known})")
-    known = [(ITEM_NAMES[t], p) for t, p in items if t in ITEM_NAMES]
-    outside = [t for t, (_, y, _) in known if not y0 <= y <= y0 + 2]
-    if outside:
-        notes.append(f"{len(outside)} item(s) drawn above or below the agent's levels skipped")
-    return [(t, (x, z)) for t, (x, y, z) in known if y0 <= y <= y0 + 2]
-
-
-def _crop(canvas: _Canvas, background: list[int], cells: list[tuple[int, int]]) -> tuple[slice, slice]:
-    """The bounding box of what differs from the generator's ground, plus `cells` (Malmo x, z)."""
+def _crop(canvas: _Canvas, background: list[int], cells: list[tuple[int, int]], margin: int) -> tuple[slice, slice]:
+    """The bounding box of what differs from the generator's ground, plus `cells` and `margin`."""
     mask = (canvas.codes != np.asarray(background)).any(axis=2)
     for cx, cz in cells:
         mask[cx - canvas.x0, cz - canvas.z0] = True
-    xs, zs = np.nonzero(mask)
-    return slice(int(xs.min()), int(xs.max()) + 1), slice(int(zs.min()), int(zs.max()) + 1)
+    xs, zs = np.nonzero(mask.any(axis=1))[0], np.nonzero(mask.any(axis=0))[0]
+    w, d = mask.shape
+    return (slice(max(int(xs[0]) - margin, 0), min(int(xs[-1]) + 1 + margin, w)),
+            slice(max(int(zs[0]) - margin, 0), min(int(zs[-1]) + 1 + margin, d)))
+
+
+def _note_open_ground(world: World, ground: list[str], margin: int, notes: list[str]) -> None:
+    """Warn where walkable ground continues past the world's edge, which voxelhome makes wall."""
+    if not (_holds(ground[0]) and not _solid(ground[1]) and not _solid(ground[2])):
+        return
+    walk = ~world.blocked & (world.voxels[:, :, 0] != AIR)
+    edge = np.zeros_like(walk)
+    edge[[0, -1], :] = True
+    edge[:, [0, -1]] = True
+    n = int((walk & edge).sum())
+    if n:
+        how = (f"margin={margin} keeps {margin} cell(s) of it" if margin else
+               "load_mission(..., margin=N) or world.margin = N in a scenario keeps N cells of it")
+        notes.append(f"the generator's {ground[0]} floor continues past the drawing ({n} walkable cell(s) on the "
+                     f"world's edge lead onto it), but outside the world is wall here; {how}")
 
 
 def _voxels(codes: np.ndarray, palette: _Palette, notes: list[str]) -> np.ndarray:
@@ -572,12 +877,11 @@ def _vh_name(malmo: str) -> str:
 def _vh_body_name(malmo: str) -> str:
     """At feet and head level a solid Malmo block must block, whatever voxelhome calls it."""
     name = _vh_name(malmo)
-    solid = malmo not in _FLUIDS and malmo not in _PASSABLE
-    return "unknown" if solid and not BY_NAME[name].blocks_movement else name
+    return "unknown" if _solid(malmo) and not BY_NAME[name].blocks_movement else name
 
 
 def _place_items(voxels: np.ndarray, items: list[tuple[str, tuple[int, int]]], notes: list[str]) -> None:
-    """Items lie at feet level (Malmo drops them there); one inside a block is skipped."""
+    """Items lie at feet level, where they fell; one on another item is skipped."""
     buried = 0
     for name, (x, y) in items:
         if voxels[x, y, FEET] == AIR:
@@ -585,10 +889,193 @@ def _place_items(voxels: np.ndarray, items: list[tuple[str, tuple[int, int]]], n
         else:
             buried += 1
     if buried:
-        notes.append(f"{buried} item(s) inside a block or on another item, skipped")
+        notes.append(f"{buried} item(s) on another item (voxelhome holds one a cell), skipped")
 
 
-# -- landmarks and hazards ---------------------------------------------------------------------------
+# -- MazeDecorator -------------------------------------------------------------------------------------
+@dataclass
+class _Maze:
+    shapes: list[_Shape]
+    start: tuple[float, float, float]  # where MazeDecorator puts the agent (Malmo position)
+    quit: tuple[tuple[float, float, float], float, str] | None  # AddQuitProducer: point, tolerance, description
+
+
+@dataclass
+class _MazeBlock:
+    type: str
+    height: int
+    fixed_to_edge: bool = False
+
+
+def _read_maze(path: Path, el: ET.Element, notes: list[str]) -> _Maze:
+    """A maze from the decorator's own parameters (size, blocks, start and end, gaps, seed).
+
+    Malmo draws it with Java's random numbers; here a seeded numpy generator lays out a maze
+    of the same kind: the gap cells are removed one at a time in random order, each only if a
+    path from the start to the end remains, and the shortest path is the optimal path.
+    """
+    where = f"{path}: <MazeDecorator>"
+    size = _find(el, "SizeAndPosition")
+    if size is None:
+        raise MalmoError(f"{where} has no <SizeAndPosition>")
+    sw = f"{where} <SizeAndPosition>"
+    w, l = _int(size, "width", sw, 10), _int(size, "length", sw, 10)
+    height, scale = _int(size, "height", sw, 100), _int(size, "scale", sw, 1)
+    xo, yo, zo = _int(size, "xOrigin", sw, 0), _int(size, "yOrigin", sw, 55), _int(size, "zOrigin", sw, 0)
+    if w < 1 or l < 1 or w * l < 2 or scale < 1 or height < 0:
+        raise MalmoError(f"{sw}: width={w}, length={l}, scale={scale}, height={height}: a maze needs at least "
+                         f"two cells, a scale of at least 1 and a height of at least 0")
+    if w * l > MAX_MAZE_CELLS:
+        raise MalmoError(f"{sw}: a maze of {w} x {l} cells; the importer generates up to {MAX_MAZE_CELLS:,} cells")
+    seed = _maze_seed(el, "Seed", where)
+    material_seed = _maze_seed(el, "MaterialSeed", where)
+    if seed is None:
+        notes.append("MazeDecorator Seed is random (a new maze every mission); seed 0 is used here")
+        seed = 0
+    rng = np.random.default_rng(seed)
+    material = np.random.default_rng(material_seed if material_seed is not None else [seed, 1])
+    blocks = {}
+    for name in ("StartBlock", "EndBlock", "PathBlock", "FloorBlock", "GapBlock", "OptimalPathBlock", "SubgoalBlock"):
+        b = _find(el, name)
+        if b is None:
+            if name in ("OptimalPathBlock", "SubgoalBlock"):
+                continue
+            raise MalmoError(f"{where} has no <{name}>")
+        bw = f"{where} <{name}>"
+        types = (b.get("type") or "air").split()
+        h = _int(b, "height", bw, 1)
+        var = _int(b, "heightVariance", bw, 0)
+        if var:
+            h += int(rng.integers(-abs(var), abs(var) + 1))
+        fixed = (b.get("fixedToEdge") or "false").strip() in ("true", "1")
+        blocks[name] = _MazeBlock(types[int(material.integers(len(types)))].removeprefix("minecraft:"), h, fixed)
+    optimal = blocks.get("OptimalPathBlock", blocks["PathBlock"])
+    blocks["OptimalPathBlock"] = optimal
+    gap = _find(el, "GapProbability")
+    gw = f"{where} <GapProbability>"
+    p = _number(_text_as_attr(gap, "value"), "value", gw, 0.0) if gap is not None else 0.0
+    variance = _number(gap, "variance", gw, 0.0) if gap is not None else 0.0
+    diagonal = (_find(el, "AllowDiagonalMovement") is not None
+                and (_find(el, "AllowDiagonalMovement").text or "").strip() in ("true", "1"))
+    if diagonal:
+        notes.append("MazeDecorator AllowDiagonalMovement: the maze may need diagonal steps, which voxelhome lacks")
+    if _find(el, "Waypoints") is not None:
+        notes.append("MazeDecorator Waypoints are not imported")
+    open_, start, end, path_cells = _maze_layout(
+        w, l, p, variance, blocks["StartBlock"].fixed_to_edge, blocks["EndBlock"].fixed_to_edge, diagonal, rng)
+    notes.append(
+        f"MazeDecorator: the {w} x {l} maze is generated here from its size, blocks, start and end, gap "
+        f"probability and seed (seed {seed}); the layout is not Malmo's exact draw. The agent is placed on "
+        f"its start block"
+    )
+
+    def kind(cx: int, cz: int) -> _MazeBlock:
+        if (cx, cz) == start:
+            return blocks["StartBlock"]
+        if (cx, cz) == end:
+            return blocks["EndBlock"]
+        if not open_[cx][cz]:
+            return blocks["GapBlock"]
+        return optimal if (cx, cz) in path_cells else blocks["PathBlock"]
+
+    x1, z1 = xo + w * scale - 1, zo + l * scale - 1
+    shapes: list[_Shape] = []
+    if height > 0:
+        shapes.append(_Cuboid("air", (xo, yo, zo), (x1, yo + height - 1, z1)))
+    shapes.append(_Cuboid(blocks["FloorBlock"].type, (xo, yo, zo), (x1, yo, z1)))
+    for cz in range(l):  # one cuboid per run of equal cells along x
+        cx = 0
+        while cx < w:
+            b, run = kind(cx, cz), 1
+            while cx + run < w and kind(cx + run, cz) == b:
+                run += 1
+            if b.height >= 1:
+                shapes.append(_Cuboid(b.type, (xo + cx * scale, yo + 1, zo + cz * scale),
+                                      (xo + (cx + run) * scale - 1, yo + b.height, zo + (cz + 1) * scale - 1)))
+            cx += run
+    begin = (scale * (start[0] + 0.5) + xo, 1 + yo + blocks["StartBlock"].height, scale * (start[1] + 0.5) + zo)
+    quit = None
+    producer = _find(el, "AddQuitProducer")
+    if producer is not None:
+        goal = (scale * (end[0] + 0.5) + xo, 1 + optimal.height + yo, scale * (end[1] + 0.5) + zo)
+        quit = (goal, 0.5 + scale / 2.0, producer.get("description") or "")
+    return _Maze(shapes, begin, quit)
+
+
+def _text_as_attr(el: ET.Element, name: str) -> ET.Element:
+    """An element whose text is read as attribute `name` (for simpleContent like GapProbability)."""
+    proxy = ET.Element("value")
+    proxy.set(name, (el.text or "").strip() or "0")
+    return proxy
+
+
+def _maze_seed(el: ET.Element, name: str, where: str) -> int | None:
+    """A Seed or MaterialSeed: an integer, or None for "random" or absent."""
+    found = _find(el, name)
+    text = (found.text or "").strip() if found is not None else "random"
+    if text == "random":
+        return None
+    if not re.fullmatch(r"[0-9]{1,19}", text):
+        raise MalmoError(f"{where} <{name}>: {text[:40]!r} is neither \"random\" nor a whole number")
+    return int(text)
+
+
+def _maze_layout(w: int, l: int, p: float, variance: float, start_fixed: bool, end_fixed: bool,
+                 diagonal: bool, rng: np.random.Generator):
+    """(open[x][z], start, end, optimal path cells) of a w x l maze, as MazeDecorator lays it out."""
+    p = min(max(p + (rng.random() - 0.5) * 2 * variance, 0.0), 1.0)
+    gaps = int(w * l * p)
+    if w * l - gaps < 2:
+        gaps = w * l - max(l, 2)
+    start = (int(rng.integers(w)), 0 if start_fixed else int(rng.integers(l)))
+    end = start
+    while end == start:  # w * l >= 2, so a different cell exists
+        end = (int(rng.integers(w)), l - 1 if end_fixed else int(rng.integers(l)))
+    open_ = [[True] * l for _ in range(w)]
+    path = _maze_path(open_, start, end, diagonal)
+    removed = 0
+    for index in rng.permutation(w * l).tolist():
+        if removed >= gaps:
+            break
+        cell = (index % w, index // w)
+        if cell in (start, end):
+            continue
+        open_[cell[0]][cell[1]] = False
+        if cell in path:
+            found = _maze_path(open_, start, end, diagonal)
+            if found is None:
+                open_[cell[0]][cell[1]] = True
+                continue
+            path = found
+        removed += 1
+    return open_, start, end, path
+
+
+def _maze_path(open_: list[list[bool]], start, end, diagonal: bool) -> set[tuple[int, int]] | None:
+    """The cells of a shortest path from start to end through open cells (breadth first), or None."""
+    w, l = len(open_), len(open_[0])
+    steps = [(1, 0), (-1, 0), (0, 1), (0, -1)] + ([(1, 1), (1, -1), (-1, 1), (-1, -1)] if diagonal else [])
+    prev = {start: None}
+    queue = deque([start])
+    while queue:
+        c = queue.popleft()
+        if c == end:
+            break
+        for dx, dz in steps:
+            n = (c[0] + dx, c[1] + dz)
+            if 0 <= n[0] < w and 0 <= n[1] < l and open_[n[0]][n[1]] and n not in prev:
+                prev[n] = c
+                queue.append(n)
+    if end not in prev:
+        return None
+    cells, c = set(), end
+    while c is not None:
+        cells.add(c)
+        c = prev[c]
+    return cells
+
+
+# -- landmarks, mission ends and hazards ------------------------------------------------------------------
 def _marker_landmarks(
     world: World, codes: np.ndarray, palette: _Palette, background: list[int], items: list[tuple[str, tuple[int, int]]]
 ) -> dict[str, tuple[int, int]]:
@@ -603,6 +1090,8 @@ def _marker_landmarks(
         if name == "air" or code in background[:2]:
             continue
         xs, ys = np.nonzero((codes[:, :, 0] == code) | (codes[:, :, 1] == code))
+        if len(xs) > MARKER_MAX_CELLS:
+            continue
         groups[name] = sorted(zip(xs.tolist(), ys.tolist()), key=lambda c: (c[1], c[0]))
     for name, cell in items:
         groups.setdefault(name, []).append(cell)
@@ -624,9 +1113,160 @@ def _walkable_near(world: World, cell: tuple[int, int]) -> tuple[int, int] | Non
     return None
 
 
+_READ_HANDLERS = {"AgentQuitFromTouchingBlockType", "RewardForTouchingBlockType", "AgentQuitFromReachingPosition",
+                  "RewardForReachingPosition", "RewardForMissionEnd", "RewardForSendingCommand"}
+
+
+def _mission_ends(path: Path, agent: ET.Element, maze: _Maze | None, world: World, codes: np.ndarray,
+                  palette: _Palette, origin: tuple[int, int], feet: int, start: tuple[int, int, int],
+                  notes: list[str]) -> tuple[tuple[MissionEnd, ...], float, str | None]:
+    """The first agent's terminal cells with their rewards, its step reward and goal landmark.
+
+    A cell ends the mission where the agent touches a quit block (the blocks under its feet,
+    at its feet and at its head; with ContinuousMovementCommands also a solid one it walks
+    into from the next cell), stands within a quit marker's tolerance, or touches lava (death).
+    """
+    handlers = _find(agent, "AgentHandlers")
+    found = {_local(e.tag) for e in handlers.iter()} if handlers is not None else set()
+    others = sorted(t for t in found if t.startswith(("RewardFor", "AgentQuitFrom")) and t not in _READ_HANDLERS)
+    if others:
+        notes.append(f"mission handlers not imported: {', '.join(others)}")
+    where = f"{path}: <AgentHandlers>"
+    continuous = "ContinuousMovementCommands" in found
+    walk = ~world.blocked
+
+    def touching(types: list[str]) -> np.ndarray:
+        mask = np.zeros(walk.shape, bool)
+        for t in types:
+            code = palette.codes.get(t)
+            if code is None or t == "air":
+                continue
+            at = codes == code
+            mask |= at.any(axis=2) & walk
+            if continuous:  # walking against a solid block touches it
+                wall = (at[:, :, 1] | at[:, :, 2]) & world.blocked
+                mask |= _grow(wall) & walk
+        return mask
+
+    w, d = walk.shape
+    cx = origin[0] + np.arange(w)[:, None] + 0.5
+    cz = origin[1] + np.arange(d)[None, :] + 0.5
+
+    def within(point: tuple[float, float, float], tolerance: float) -> np.ndarray:
+        mx, my, mz = point
+        return ((cx - mx) ** 2 + (feet - my) ** 2 + (cz - mz) ** 2 <= tolerance**2) & walk
+
+    def marker(el: ET.Element, i: int, tag: str, tolerance_default: float | None):
+        mw = f"{where} <{tag}> Marker #{i}"
+        return (tuple(_number(el, a, mw) for a in "xyz"), abs(_number(el, "tolerance", mw, tolerance_default)), mw)
+
+    step = 0.0
+    for el in _children(handlers, "RewardForSendingCommand"):
+        step += _number(el, "reward", f"{where} <RewardForSendingCommand>", -1.0)
+    death, on_end = 0.0, {}
+    for el in _children(handlers, "RewardForMissionEnd"):
+        ew = f"{where} <RewardForMissionEnd>"
+        death += _number(el, "rewardForDeath", ew, 0.0)
+        for r in _children(el, "Reward"):
+            on_end[r.get("description") or ""] = _number(r, "reward", ew)
+    touch_rewards = [(_types(b, f"{where} <RewardForTouchingBlockType> Block"),
+                      _number(b, "reward", f"{where} <RewardForTouchingBlockType> Block"), b.get("behaviour") or "oncePerBlock")
+                     for el in _children(handlers, "RewardForTouchingBlockType") for b in _children(el, "Block")]
+    reach_rewards = []
+    for el in _children(handlers, "RewardForReachingPosition"):
+        for i, m in enumerate(_children(el, "Marker"), 1):
+            point, tol, mw = marker(m, i, "RewardForReachingPosition", None)
+            reach_rewards.append((point, tol, _number(m, "reward", mw)))
+
+    terminal = np.zeros(walk.shape, bool)
+    name = np.full(walk.shape, "", dtype=object)
+    end_bonus = np.zeros(walk.shape)
+
+    def mark(mask: np.ndarray, label: str, bonus: float) -> None:
+        new = mask & ~terminal
+        name[new], end_bonus[new] = label, bonus
+        terminal[new] = True
+
+    for el in _children(handlers, "AgentQuitFromTouchingBlockType"):
+        for b in _children(el, "Block"):
+            desc = b.get("description") or ""
+            for t in _types(b, f"{where} <AgentQuitFromTouchingBlockType> Block"):
+                mask = touching([t])
+                if not mask.any():
+                    notes.append(f"AgentQuitFromTouchingBlockType {t}: no walkable cell touches it")
+                mark(mask, desc or t, on_end.get(desc, 0.0) if desc else 0.0)
+    quits = [(marker(m, i, "AgentQuitFromReachingPosition", 0.5), m.get("description") or "")
+             for el in _children(handlers, "AgentQuitFromReachingPosition")
+             for i, m in enumerate(_children(el, "Marker"), 1)]
+    if maze is not None and maze.quit is not None:
+        quits.append(((maze.quit[0], maze.quit[1], "maze"), maze.quit[2]))
+    for i, ((point, tol, _), desc) in enumerate(quits, 1):
+        mask = within(point, tol)
+        if not mask.any():
+            notes.append(f"AgentQuitFromReachingPosition ({point[0]:g}, {point[1]:g}, {point[2]:g}): no walkable "
+                         f"cell of the world lies within its tolerance {tol:g}")
+        mark(mask, desc or f"position_{i}", on_end.get(desc, 0.0) if desc else 0.0)
+    mark(touching(list(_DEADLY)), "death", death)
+
+    reward = np.where(terminal, step + end_bonus, 0.0)
+    for types, r, behaviour in touch_rewards:
+        mask = touching(types)
+        reward[mask & terminal] += r
+        if (mask & ~terminal).any():
+            notes.append(f"RewardForTouchingBlockType {' '.join(types)} ({r:+g}, {behaviour}) is not imported where "
+                         f"it does not end the mission: voxelhome's state does not remember what was touched")
+    for point, tol, r in reach_rewards:
+        mask = within(point, tol)
+        reward[mask & terminal] += r
+        if (mask & ~terminal).any():
+            notes.append(f"RewardForReachingPosition ({point[0]:g}, {point[1]:g}, {point[2]:g}) ({r:+g}) is not "
+                         f"imported where it does not end the mission: voxelhome's state does not remember it")
+    if terminal[start[0], start[1]]:
+        notes.append(f"the agent starts on a cell that ends the mission ({name[start[0], start[1]]})")
+
+    groups: dict[tuple[str, float], list[tuple[int, int]]] = {}
+    xs, ys = np.nonzero(terminal)
+    for x, y in sorted(zip(xs.tolist(), ys.tolist()), key=lambda c: (c[1], c[0])):
+        groups.setdefault((name[x, y], float(reward[x, y])), []).append((x, y))
+    best = max((r for _, r in groups if r > 0), default=None)
+    ends = tuple(MissionEnd(n, tuple(cells), r, r == best) for (n, r), cells in groups.items())
+    return ends, step, _goal_landmark(world, ends, start)
+
+
+def _goal_landmark(world: World, ends: tuple[MissionEnd, ...], start: tuple[int, int, int]) -> str | None:
+    """The landmark of the best end's cell nearest the start (an existing one where it lies)."""
+    best = [(abs(x - start[0]) + abs(y - start[1]), (y, x), e.name) for e in ends if e.success for x, y in e.cells]
+    if not best:
+        return None
+    _, (y, x), label = min(best)
+    for existing, cell in world.landmarks.items():
+        if cell == (x, y) and existing == label:
+            return existing
+    label = label if label not in world.landmarks else f"{label}_goal"
+    world.landmarks[label] = (x, y)
+    return label
+
+
+def _grow(mask: np.ndarray) -> np.ndarray:
+    """The 4-neighbours of `mask`'s cells."""
+    out = np.zeros_like(mask)
+    out[1:, :] |= mask[:-1, :]
+    out[:-1, :] |= mask[1:, :]
+    out[:, 1:] |= mask[:, :-1]
+    out[:, :-1] |= mask[:, 1:]
+    return out
+
+
+def _reachable(world: World, cell: tuple[int, int]) -> np.ndarray:
+    """The free cells 4-connected to `cell` (scipy's labelling: fast on large worlds)."""
+    labels, _ = ndimage.label(~world.blocked)
+    label = labels[cell]
+    return labels == label if label else np.zeros(world.blocked.shape, bool)
+
+
 def _note_hazards(world: World, start: tuple[int, int], notes: list[str]) -> None:
     """One note on walkable cells Malmo's agent would fall from or swim in (not modelled)."""
-    free, reach, v = ~world.blocked, world.reachable(start), world.voxels
+    free, reach, v = ~world.blocked, _reachable(world, start), world.voxels
     kinds = {"no floor (the agent would fall)": free & (v[:, :, 0] == AIR)}
     for name in UNMODELLED_HAZARDS:
         bid = BY_NAME[name].id
@@ -641,6 +1281,6 @@ def _note_hazards(world: World, start: tuple[int, int], notes: list[str]) -> Non
 
 
 __all__ = [
-    "BLOCK_NAMES", "ITEM_NAMES", "InventoryItem", "MalmoImportWarning", "Mission", "line_points",
-    "load_mission", "read_inventory", "reachable",
+    "BLOCK_NAMES", "ITEM_NAMES", "InventoryItem", "MAX_SIDE", "MalmoImportWarning", "Mission", "MissionEnd",
+    "line_points", "load_mission", "read_inventory",
 ]

@@ -20,6 +20,28 @@ SUCCESS_REWARD = 20.0
 INVALID_REWARD = -10.0
 
 
+MISSION_GOAL = "mission"  # Navigate(goal="mission"): a Malmo mission's own goal, ends and rewards
+
+
+@dataclass(frozen=True)
+class MissionEnd:
+    """Cells where the episode ends, and the whole reward of the step that enters them.
+
+    A Malmo mission's ends (voxelhome.malmo): touching a quit block, reaching a quit position,
+    dying in lava, each with the mission's reward for it.
+    """
+
+    name: str  # the quit's description, else the block type; "death" for lava
+    cells: tuple[tuple[int, int], ...]
+    reward: float
+    success: bool = False  # the mission's best end (its largest positive reward)
+
+    def as_dict(self) -> dict:
+        """JSON-ready, as a task dict carries it."""
+        return {"name": self.name, "cells": [list(c) for c in self.cells], "reward": self.reward,
+                "success": self.success}
+
+
 @dataclass(frozen=True)
 class Navigate:
     """Reach a goal landmark.
@@ -27,16 +49,25 @@ class Navigate:
     Args:
         goals: candidate goal landmarks (None: every landmark of the house); one is drawn
             per episode unless `goal` fixes it.
-        goal: the goal for every episode, or None to draw one.
+        goal: the goal for every episode, or None to draw one; "mission" asks a Malmo
+            mission (the env's `malmo=`) for its own goal, ends and rewards.
+        ends: cells that end the episode with their own reward (a mission's); they take
+            precedence over the goal's +20 and lava's hazard reward.
+        step_reward: the reward of every step that does not end the episode otherwise.
     """
 
     goals: tuple[str, ...] | None = None
     goal: str | None = None
+    ends: tuple[MissionEnd, ...] = ()
+    step_reward: float = STEP_REWARD
 
     kind = "navigate"
 
     def resolve(self, landmarks: list[str]) -> tuple[list[str], list[str]]:
         """(places, goals) as landmark names; places are empty for navigation."""
+        if self.goal == MISSION_GOAL and MISSION_GOAL not in landmarks:
+            raise TaskError('navigate: goal "mission" is a Malmo mission\'s own goal; it needs the mission '
+                            '(malmo=FILE, or world.malmo in a scenario)')
         goals = list(self.goals) if self.goals else ([self.goal] if self.goal else list(landmarks))
         _check_names(goals, landmarks, "goal")
         if self.goal is not None and self.goal not in goals:
@@ -112,6 +143,14 @@ def make_task(spec: str | Task | dict) -> Task:
     for key in ("goals", "places"):
         if key in spec and spec[key] is not None:
             spec[key] = tuple(spec[key])
+    if kind == "navigate" and spec.get("ends"):
+        try:
+            spec["ends"] = tuple(e if isinstance(e, MissionEnd) else MissionEnd(
+                str(e["name"]), tuple((int(x), int(y)) for x, y in e["cells"]), float(e["reward"]),
+                bool(e.get("success", False))) for e in spec["ends"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise TaskError(f"task 'navigate': ends must be MissionEnds or dicts of name, cells, reward "
+                            f"and success ({exc!r})") from None
     try:
         return cls(**spec)
     except TypeError as exc:

@@ -48,7 +48,7 @@ from voxelhome.tasks import make_task, state_count
 
 TOP_KEYS = ("name", "title", "description", "world", "task", "source", "target", "events", "agent",
             "run", "expect")
-WORLD_KEYS = ("house", "plan", "legend", "landmarks", "height", "malmo", "slip", "sensor_noise")
+WORLD_KEYS = ("house", "plan", "legend", "landmarks", "height", "malmo", "margin", "slip", "sensor_noise")
 TASK_KEYS = {"navigate": ("kind", "goal", "goals", "start", "max_steps"),
              "pick_and_place": ("kind", "item", "from", "to", "places", "start", "max_steps")}
 RUN_KEYS = ("runs", "episodes", "compare", "compare_episodes", "quick")
@@ -97,6 +97,7 @@ class _Loader:
         self.path, self.base_dir = path, base_dir
         self.top = Section(data, "", path)
         self.warnings: list[str] = []
+        self.mission = None  # the Malmo mission of world.malmo, for task.goal = "mission"
 
     def load(self) -> Scenario:
         top = self.top
@@ -140,6 +141,8 @@ class _Loader:
             for key in ("legend", "landmarks", "height"):
                 if sec.has(key):
                     raise sec.error(key, f"only goes with world.plan (the {given[0]} brings its own)")
+        if given[0] != "malmo" and sec.has("margin"):
+            raise sec.error("margin", "only goes with world.malmo (cells of open ground kept around the mission)")
         options = {"slip": sec.number("slip", 0.2, 0.0, 1.0), "sensor_noise": sec.number("sensor_noise", 0.1, 0.0, 10.0)}
         start = None
         if given[0] == "house":
@@ -199,7 +202,7 @@ class _Loader:
         return out
 
     def malmo(self, sec: Section):
-        from voxelhome.malmo import MalmoImportWarning, load_mission
+        from voxelhome.malmo import MAX_SIDE, MalmoImportWarning, load_mission
 
         rel = sec.string("malmo")
         full = (self.base_dir / rel) if not Path(rel).is_absolute() else Path(rel)
@@ -218,10 +221,11 @@ class _Loader:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", MalmoImportWarning)
             try:
-                mission = load_mission(full)
+                mission = load_mission(full, margin=sec.integer("margin", 0, 0, MAX_SIDE))
             except VoxelHomeError as exc:
                 raise sec.error("malmo", str(exc)) from None
         self.warnings.extend(str(w.message) for w in caught if issubclass(w.category, MalmoImportWarning))
+        self.mission = mission
         return mission.world, mission.start
 
     # -- [task] -------------------------------------------------------------------------------
@@ -262,7 +266,14 @@ class _Loader:
                 raise sec.error(key, f"lists a landmark twice: {show(names)}")
             return names
 
-        if kind == "navigate":
+        if kind == "navigate" and sec.raw("goal", None) == "mission":  # the Malmo mission's own task
+            if self.mission is None or sec.has("goals"):
+                raise sec.error("goal", '"mission" is a Malmo mission\'s own goal: it needs world.malmo, and no task.goals')
+            try:
+                task = self.mission.task()
+            except VoxelHomeError as exc:
+                raise sec.error("goal", str(exc)) from None
+        elif kind == "navigate":
             goal, goals = landmark("goal", None), landmark_list("goals")
             if goals is not None and not goals:
                 raise sec.error("goals", "is empty; list at least one landmark")
