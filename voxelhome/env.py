@@ -443,12 +443,7 @@ class VoxelHomeEnv(gym.Env):
             nx, ny = xs + dx, ys + dy
             ok = free[ny + 1, nx + 1]
             fwd[:, :, h] = np.where(ok, ny * W + nx, ys * W + xs)
-            run = np.zeros((H, W), np.int64)
-            alive = np.ones((H, W), bool)
-            for k in range(1, int(self.sensor_range) + 1):
-                cx, cy = np.clip(xs + k * dx, -1, W), np.clip(ys + k * dy, -1, H)
-                alive &= free[cy + 1, cx + 1]
-                run += alive
+            run = np.minimum(_free_run(free[1:-1, 1:-1], dx, dy), int(self.sensor_range))
             dist[:, :, h] = np.minimum(run + 0.5, self.sensor_range)
         self._fwd = fwd.reshape(-1).tolist()  # python lists: scalar indexing is what step() does
         self._dist = dist.reshape(-1).tolist()
@@ -544,6 +539,23 @@ class VoxelHomeEnv(gym.Env):
             "distance": np.array([distance], dtype=np.float32),
             "task": self._task_obs[self.p][self.d].copy(),
         }
+
+
+def _free_run(free: np.ndarray, dx: int, dy: int) -> np.ndarray:
+    """(H, W): how many free cells follow each cell in direction (dx, dy) before a blocked one
+    or the edge. One running minimum per heading: the cost grows with the cells, not cells x side.
+    """
+    a = free if dy == 0 else free.T  # rows run along the direction
+    if dx + dy < 0:
+        a = a[:, ::-1]
+    n = a.shape[1]
+    blocked_at = np.where(a, n, np.arange(n))  # the index of each blocked cell, n for free ones
+    nearest = np.minimum.accumulate(blocked_at[:, ::-1], axis=1)[:, ::-1]  # first blocked at or after j
+    following = np.concatenate([nearest[:, 1:], np.full((a.shape[0], 1), n)], axis=1)
+    run = following - np.arange(n) - 1
+    if dx + dy < 0:
+        run = run[:, ::-1]
+    return run if dy == 0 else run.T
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
