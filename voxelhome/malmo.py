@@ -80,10 +80,10 @@ _FLAT_IDS = {
     133: "emerald_block", 152: "redstone_block", 159: "stained_hardened_clay", 172: "hardened_clay",
 }
 DEFAULT_FLAT = "3;7,2*3,2;1;village"  # Malmo's default generatorString
-# Largest world (blocks per side, margin included) the importer builds: VoxelHomeEnv's distance
-# sensor and per-cell tables grow with side^3 and side^2, and at 512 building the env already
-# takes about 2 s (docs/malmo.md has the measurements).
-MAX_SIDE = 512
+# Largest world (blocks per side, margin included) the importer builds. It was 2048, but building
+# VoxelHomeEnv's per-cell tables on such a world takes about 17 s and 2.6 GB; at 768 loading and
+# building take about 1.2 s, at 1024 2.3 s (docs/malmo.md has the measurements).
+MAX_SIDE = 768
 WORLD_LIMIT = 30_000_000  # Minecraft's world border is at +-29,999,984; coordinates beyond are refused
 BUILD_HEIGHT = 256  # blocks exist at y 0..255 (Minecraft 1.11, Malmo's version)
 MAX_MAZE_CELLS = 10_000  # cells of a MazeDecorator the importer generates
@@ -788,8 +788,8 @@ def _build_world(path: Path, layers: list[str], shapes: list[_Shape], items: lis
     if max(w, d) > MAX_SIDE:
         raise MalmoError(
             f"{path}: the drawing spans {w:,} x {d:,} blocks at the agent's levels (Malmo y {y0}..{y0 + 2}); "
-            f"the importer builds worlds of up to {MAX_SIDE} per side (the environment's tables and distance "
-            f"sensor grow with the side's square and cube)"
+            f"the importer builds worlds of up to {MAX_SIDE} per side (larger ones take the environment "
+            f"more than 2 s to build)"
         )
     codes = np.empty((w, d, 3), dtype=np.int32)
     codes[:] = np.asarray(background, dtype=np.int32)
