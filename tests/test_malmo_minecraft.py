@@ -356,3 +356,44 @@ def test_the_largest_floor_loads_and_builds_the_env_quickly(tmp_path):
     assert (m.world.width, m.world.depth) == (n, n)
     assert elapsed < 6.0  # about 1.5 s here (docs/malmo.md); generous for slow machines
     assert env.true_distance(np.array([env.state]))[0] == n - 0.5  # facing south: n - 1 free cells ahead
+
+
+# -- the scenario keys: task.goal = "mission" and world.margin -----------------------------------------
+def _scenario(tmp_path: Path, body: str):
+    from seapot.scenario import load_scenario
+
+    path = tmp_path / "s.toml"
+    path.write_text(body)
+    return load_scenario(path)
+
+
+def test_scenario_goal_mission_is_the_missions_task(tmp_path):
+    sc = _scenario(tmp_path, f'[world]\nmalmo = "{SAMPLES / "tricky_arena_1.xml"}"\n[task]\ngoal = "mission"\n')
+    assert sc.task["goal"] == "found_goal" and sc.task["step_reward"] == 0.0
+    assert {e["name"] for e in sc.task["ends"]} == {"out_of_arena", "drowned", "found_goal", "death"}
+    env = sc.make_env()
+    assert env.unwrapped.goals == ["found_goal"] and len(env.unwrapped._end_at) == 168 + 29 + 17 + 27
+    import json
+
+    json.dumps(sc.describe())  # results files hold the task
+
+
+def test_scenario_margin_keeps_open_ground(tmp_path):
+    sc = _scenario(tmp_path, f'[world]\nmalmo = "{SAMPLES / "tricky_arena_1.xml"}"\nmargin = 2\n'
+                             f'[task]\ngoal = "found_goal"\n')
+    assert (sc.base_world.width, sc.base_world.depth) == (47, 47) and sc.start == (23, 23, 2)
+    assert any("margin=2 keeps 2 cell(s)" in w for w in sc.warnings)
+
+
+@pytest.mark.parametrize("body, key, fragment", [
+    ('[world]\nhouse = "household"\nmargin = 2\n[task]\ngoal = "study"\n', "world.margin", "only goes with world.malmo"),
+    ('[world]\nhouse = "household"\n[task]\ngoal = "mission"\n', "task.goal", "it needs world.malmo"),
+    (f'[world]\nmalmo = "{DATA / "eating_1.xml"}"\n[task]\ngoal = "mission"\n', "task.goal", "no goal voxelhome"),
+    (f'[world]\nmalmo = "{DATA / "eating_1.xml"}"\nmargin = -1\n[task]\ngoal = "start"\n', "world.margin", ""),
+])
+def test_scenario_mission_keys_refuse_what_does_not_fit(tmp_path, body, key, fragment):
+    from seapot.scenario import ScenarioError
+
+    with pytest.raises(ScenarioError) as info:
+        _scenario(tmp_path, body)
+    assert info.value.key == key and fragment in str(info.value)
