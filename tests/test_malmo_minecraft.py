@@ -397,3 +397,56 @@ def test_scenario_mission_keys_refuse_what_does_not_fit(tmp_path, body, key, fra
     with pytest.raises(ScenarioError) as info:
         _scenario(tmp_path, body)
     assert info.value.key == key and fragment in str(info.value)
+
+
+# -- analytic clipping agrees with listing every block -------------------------------------------------
+def _brute_line(a, b):
+    """Malmo's DrawLine loop, one step at a time (float32, as Java)."""
+    d = np.array([b[k] - a[k] for k in range(3)], dtype=np.float32)
+    steps = max(int(np.abs(d).max()), 1)
+    d = d / np.float32(steps)
+    out, prev = [], tuple(a)
+    for i in range(steps + 1):
+        p = tuple(int(np.floor(np.float32(a[k]) + np.float32(i) * d[k] + np.float32(0.5))) for k in range(3))
+        out.append((p, p[1] != prev[1]))
+        if p[0] != prev[0] and p[2] != prev[2]:
+            out.append(((p[0], p[1], prev[2]), p[1] != prev[1]))
+        prev = p
+    return out
+
+
+def test_clipped_lines_and_spheres_match_every_block_listed():
+    from voxelhome.malmo import _Canvas, _Line, _Sphere
+
+    rng = np.random.default_rng(13)
+    for _ in range(300):
+        a, b = tuple(rng.integers(-12, 13, 3).tolist()), tuple(rng.integers(-12, 13, 3).tolist())
+        lo = tuple(rng.integers(-10, 4, 3).tolist())
+        hi = tuple(int(v) + int(rng.integers(0, 8)) for v in lo)
+        line = _Line("m", "s", a, b)
+        every = _brute_line(a, b)
+        inside = [(p, s) for p, s in every if all(lo[k] <= p[k] <= hi[k] for k in range(3))]
+        pts, steps = line.points(lo, hi)
+        assert [(tuple(p), bool(s)) for p, s in zip(pts.tolist(), steps.tolist())] == inside
+        at_levels = [p for p, _ in every if lo[1] <= p[1] <= hi[1]]
+        box = line.bounds(lo[1], hi[1])
+        if not at_levels:
+            assert box is None
+        else:
+            xs, zs = [p[0] for p in at_levels], [p[2] for p in at_levels]
+            assert box[0] <= min(xs) and box[1] >= max(xs) and box[2] <= min(zs) and box[3] >= max(zs)
+            assert box[1] - box[0] <= max(xs) - min(xs) + 1 and box[3] - box[2] <= max(zs) - min(zs) + 1
+    for _ in range(100):
+        y0 = int(rng.choice([0, 1, 2, 3, 100, 254]))  # the floor's y: at least 0 (something holds the agent)
+        c, r = tuple((rng.integers(-6, 7, 3) + [0, y0, 0]).tolist()), int(rng.integers(0, 7))
+        canvas = _Canvas(np.zeros((9, 7, 3), np.int32), -4, -3, y0)
+        _Sphere("s", c, r).paint(canvas, {"s": 1})
+        want = np.zeros_like(canvas.codes)
+        for x, z, k in np.ndindex(*want.shape):
+            X, Y, Z = x - 4, y0 + k, z - 3
+            want[x, z, k] = (X - c[0]) ** 2 + (Y - c[1]) ** 2 + (Z - c[2]) ** 2 <= r * r and 0 <= Y < 256
+        assert np.array_equal(canvas.codes, want)
+        column = ["air"] * 256
+        _Sphere("s", (c[0], c[1] + 10, c[2]), r).paint_column(column, 1, 2)
+        assert column == ["s" if (1 - c[0]) ** 2 + (y - c[1] - 10) ** 2 + (2 - c[2]) ** 2 <= r * r else "air"
+                          for y in range(256)]
