@@ -192,7 +192,8 @@ class VoxelHomeEnv(gym.Env):
             }
         )
         # Read-only observation pieces shared between steps (they never change in place).
-        self._cell_obs = [_frozen(np.array(world.xy(c), dtype=np.int64)) for c in range(self.n_cells)]
+        cells = np.arange(self.n_cells, dtype=np.int64)  # (x, y) of cell = y * W + x; rows are read-only views
+        self._cell_obs = list(_frozen(np.stack([cells % world.width, cells // world.width], axis=1)))
         self._task_obs = [[_frozen(np.array([p, d], dtype=np.int64)) for d in range(self.n_d)] for p in range(self.n_p)]
         self._inventory_obs = [_frozen(np.zeros(len(ITEM_IDS), np.int8)), _frozen(self._held_vector())]
         self._layout_rev = -1

@@ -80,10 +80,10 @@ _FLAT_IDS = {
     133: "emerald_block", 152: "redstone_block", 159: "stained_hardened_clay", 172: "hardened_clay",
 }
 DEFAULT_FLAT = "3;7,2*3,2;1;village"  # Malmo's default generatorString
-# Largest world (blocks per side, margin included) the importer builds. It was 2048, but building
-# VoxelHomeEnv's per-cell tables on such a world takes about 17 s and 2.6 GB; at 768 loading and
-# building take about 1.2 s, at 1024 2.3 s (docs/malmo.md has the measurements).
-MAX_SIDE = 768
+# Largest world (blocks per side, margin included) the importer builds. It was 2048, but loading
+# and building VoxelHomeEnv on such a world takes about 9 s and 2.5 GB; at 1024 about 1.5 s and
+# 0.7 GB (docs/malmo.md has the measurements).
+MAX_SIDE = 1024
 WORLD_LIMIT = 30_000_000  # Minecraft's world border is at +-29,999,984; coordinates beyond are refused
 BUILD_HEIGHT = 256  # blocks exist at y 0..255 (Minecraft 1.11, Malmo's version)
 MAX_MAZE_CELLS = 10_000  # cells of a MazeDecorator the importer generates
