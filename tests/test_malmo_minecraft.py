@@ -15,7 +15,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import voxelhome  # noqa: F401  (registers the environments)
+import voxelhome  # registers the environments
 from voxelhome import Actions, MalmoError, TaskError, VoxelHomeEnv
 from voxelhome.blocks import BY_NAME
 from voxelhome.malmo import MAX_SIDE, MalmoImportWarning, _reachable, load_mission
@@ -293,14 +293,16 @@ ROBUSTNESS = {
     "int64_wrap": (_mission(f'<DrawCuboid x1="{-2**62}" y1="3" z1="0" x2="{2**62}" y2="3" z2="0" type="stone"/>'),
                    "is outside Minecraft's world"),
     "1e300_int": (_mission('<DrawBlock x="1e300" y="3" z="0" type="stone"/>'), "x='1e300' is not an integer"),
+    "huge_reward": (_mission('<DrawBlock x="0" y="3" z="1" type="planks"/>',
+                             handlers=f'<RewardForSendingCommand reward="-1{"0" * 20}"/>'), "is too large"),
     "too_wide": (_mission(f'<DrawCuboid x1="0" y1="3" z1="0" x2="{MAX_SIDE}" y2="3" z2="0" type="planks"/>'),
                  f"up to {MAX_SIDE} per side"),
     "billion_laughs": ('<?xml version="1.0"?><!DOCTYPE lolz [<!ENTITY lol "lol">'
                        + "".join(f'<!ENTITY lol{i} "{("&lol" + str(i - 1) + ";") * 10 if i > 1 else "&lol;" * 10}">'
                                  for i in range(1, 10))
                        + ']><Mission xmlns="http://ProjectMalmo.microsoft.com">&lol9;</Mission>', "not a readable XML"),
-    "xxe": ('<?xml version="1.0"?><!DOCTYPE m [<!ENTITY xxe SYSTEM "file:///etc/passwd">]>'
-            '<Mission xmlns="http://ProjectMalmo.microsoft.com"><About><Summary>&xxe;</Summary></About></Mission>',
+    "xxe": (('<?xml version="1.0"?><!DOCTYPE m [<!ENTITY xxe SYSTEM "file:///etc/passwd">]>'
+             '<Mission xmlns="http://ProjectMalmo.microsoft.com"><About><Summary>&xxe;</Summary></About></Mission>'),
             "not a readable XML"),
 }
 

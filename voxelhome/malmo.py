@@ -28,7 +28,7 @@ import re
 import warnings
 import xml.etree.ElementTree as ET
 from collections import Counter, deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
 
@@ -89,6 +89,7 @@ BUILD_HEIGHT = 256  # blocks exist at y 0..255 (Minecraft 1.11, Malmo's version)
 MAX_MAZE_CELLS = 10_000  # cells of a MazeDecorator the importer generates
 MARKER_MAX_CELLS = 3  # a block type drawn on at most this many cells marks a place: a landmark
 _HEADING_OF_YAW = (2, 3, 0, 1)  # yaw 0, 90, 180, 270 -> south, west, north, east
+_MAX_REWARD = 1e15  # a reward's magnitude (xs:decimal has no bound; float sums must stay exact enough)
 _XS_INT = re.compile(r"\s*[+-]?[0-9]+\s*")
 _XS_DECIMAL = re.compile(r"\s*[+-]?([0-9]+(\.[0-9]*)?|\.[0-9]+)\s*")
 
@@ -271,8 +272,8 @@ def _agent_section(root: ET.Element, path: Path) -> ET.Element:
     return agents[0]
 
 
-def _number(el: ET.Element, name: str, where: str, default: float | None = None) -> float:
-    """An xs:decimal attribute: digits and a point only (no exponent, NaN or infinity)."""
+def _number(el: ET.Element, name: str, where: str, default: float | None = None, limit: float = WORLD_LIMIT) -> float:
+    """An xs:decimal attribute: digits and a point only (no exponent, NaN or infinity), |value| <= limit."""
     raw = el.get(name)
     if raw is None:
         if default is None:
@@ -281,8 +282,10 @@ def _number(el: ET.Element, name: str, where: str, default: float | None = None)
     if not _XS_DECIMAL.fullmatch(raw):
         raise MalmoError(f"{where}: {name}={raw!r} is not a number (xs:decimal: digits and a point)")
     value = float(raw)
-    if not math.isfinite(value) or abs(value) > WORLD_LIMIT:
-        raise MalmoError(f"{where}: {name}={raw!r} is outside Minecraft's world (at most {WORLD_LIMIT:,})")
+    if not math.isfinite(value) or abs(value) > limit:
+        if limit == WORLD_LIMIT:
+            raise MalmoError(f"{where}: {name}={raw!r} is outside Minecraft's world (at most {WORLD_LIMIT:,})")
+        raise MalmoError(f"{where}: {name}={raw!r} is too large (at most {limit:g})")
     return value
 
 
@@ -1162,21 +1165,22 @@ def _mission_ends(path: Path, agent: ET.Element, maze: _Maze | None, world: Worl
 
     step = 0.0
     for el in _children(handlers, "RewardForSendingCommand"):
-        step += _number(el, "reward", f"{where} <RewardForSendingCommand>", -1.0)
+        step += _number(el, "reward", f"{where} <RewardForSendingCommand>", -1.0, _MAX_REWARD)
     death, on_end = 0.0, {}
     for el in _children(handlers, "RewardForMissionEnd"):
         ew = f"{where} <RewardForMissionEnd>"
-        death += _number(el, "rewardForDeath", ew, 0.0)
+        death += _number(el, "rewardForDeath", ew, 0.0, _MAX_REWARD)
         for r in _children(el, "Reward"):
-            on_end[r.get("description") or ""] = _number(r, "reward", ew)
+            on_end[r.get("description") or ""] = _number(r, "reward", ew, None, _MAX_REWARD)
     touch_rewards = [(_types(b, f"{where} <RewardForTouchingBlockType> Block"),
-                      _number(b, "reward", f"{where} <RewardForTouchingBlockType> Block"), b.get("behaviour") or "oncePerBlock")
+                      _number(b, "reward", f"{where} <RewardForTouchingBlockType> Block", None, _MAX_REWARD),
+                      b.get("behaviour") or "oncePerBlock")
                      for el in _children(handlers, "RewardForTouchingBlockType") for b in _children(el, "Block")]
     reach_rewards = []
     for el in _children(handlers, "RewardForReachingPosition"):
         for i, m in enumerate(_children(el, "Marker"), 1):
             point, tol, mw = marker(m, i, "RewardForReachingPosition", None)
-            reach_rewards.append((point, tol, _number(m, "reward", mw)))
+            reach_rewards.append((point, tol, _number(m, "reward", mw, None, _MAX_REWARD)))
 
     terminal = np.zeros(walk.shape, bool)
     name = np.full(walk.shape, "", dtype=object)
@@ -1281,6 +1285,14 @@ def _note_hazards(world: World, start: tuple[int, int], notes: list[str]) -> Non
 
 
 __all__ = [
-    "BLOCK_NAMES", "ITEM_NAMES", "InventoryItem", "MAX_SIDE", "MalmoImportWarning", "Mission", "MissionEnd",
-    "line_points", "load_mission", "read_inventory",
+    "BLOCK_NAMES",
+    "ITEM_NAMES",
+    "MAX_SIDE",
+    "InventoryItem",
+    "MalmoImportWarning",
+    "Mission",
+    "MissionEnd",
+    "line_points",
+    "load_mission",
+    "read_inventory",
 ]
