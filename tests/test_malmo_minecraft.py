@@ -184,8 +184,10 @@ def test_a_start_with_the_head_in_a_block_names_the_head(tmp_path):
         load_mission(path)
 
 
-def test_a_start_above_nothing_falls_out_of_the_world(tmp_path):
-    path = _write(tmp_path, _mission('<DrawBlock x="3" y="3" z="3" type="stone"/>', server=""))
+@pytest.mark.parametrize("server, y", [("", "4"), ("<FlatWorldGenerator/>", "-5")])
+def test_a_start_above_nothing_falls_out_of_the_world(tmp_path, server, y):
+    path = _write(tmp_path, _mission('<DrawBlock x="3" y="3" z="3" type="stone"/>', server=server,
+                                     placement=f'x="0.5" y="{y}" z="0.5"'))
     with pytest.raises(MalmoError, match="fall out of the world"):
         load_mission(path)
 

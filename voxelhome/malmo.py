@@ -346,7 +346,7 @@ def _settle(path: Path, column: list[str], x: int, feet: int, z: int, notes: lis
     landed = min(feet, BUILD_HEIGHT)
     while landed > 0 and not _holds(at(landed - 1)):
         landed -= 1
-    if landed == 0:
+    if landed <= 0:  # nothing below it, or a Placement under the world
         raise MalmoError(f"{where} at Malmo ({x}, {feet}, {z}) above no block at all: it would fall out of the world")
     if _solid(at(landed + 1)):
         raise MalmoError(
