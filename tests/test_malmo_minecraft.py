@@ -358,7 +358,7 @@ def test_the_largest_floor_loads_and_builds_the_env_quickly(tmp_path):
     env.reset(seed=0)
     elapsed = time.perf_counter() - began
     assert (m.world.width, m.world.depth) == (n, n)
-    assert elapsed < 6.0  # about 1.5 s on a loaded 2-core machine (docs/malmo.md); generous for slower ones
+    assert elapsed < 3.0  # target 2 s: about 1.5 s on a loaded 2-core machine (docs/malmo.md); 2048 took 9 s
     assert env.true_distance(np.array([env.state]))[0] == n - 0.5  # facing south: n - 1 free cells ahead
 
 
