@@ -454,3 +454,20 @@ def test_clipped_lines_and_spheres_match_every_block_listed():
         _Sphere("s", (c[0], c[1] + 10, c[2]), r).paint_column(column, 1, 2)
         assert column == ["s" if (1 - c[0]) ** 2 + (y - c[1] - 10) ** 2 + (2 - c[2]) ** 2 <= r * r else "air"
                           for y in range(256)]
+
+
+def test_items_of_a_mob_fun_arena_fall_to_the_floor(tmp_path):
+    """Malmo's mob_fun.py builds such an arena: a stone box at y 206..226 hollowed above 207, mob
+    spawners along its floor's edges and centre, and 20 apples drawn at y=210."""
+    spawner = 'type="mob_spawner" variant="Endermite"'
+    apples = "".join(f'<DrawItem x="{x}" y="210" z="{z}" type="apple"/>'
+                     for x, z in zip(range(-28, 30, 3), range(-20, 20, 2)))
+    draw = (f'<DrawCuboid x1="-31" y1="206" z1="-31" x2="31" y2="226" z2="31" type="stone"/>'
+            f'<DrawCuboid x1="-30" y1="207" z1="-30" x2="30" y2="226" z2="30" type="air"/>'
+            f'<DrawLine x1="-30" y1="206" z1="-30" x2="30" y2="206" z2="-30" {spawner}/>'
+            f'<DrawLine x1="-30" y1="206" z1="-30" x2="-30" y2="206" z2="30" {spawner}/>'
+            f'<DrawCuboid x1="-1" y1="206" z1="-1" x2="1" y2="206" z2="1" {spawner}/>' + apples)
+    m = _load(_write(tmp_path, _mission(draw, placement='x="0.5" y="207.0" z="0.5"',
+                                        server='<FlatWorldGenerator generatorString="3;7,220*1,5*3,2;3;,biome_1"/>')))
+    assert m.feet_y == 207 and int((m.world.voxels[:, :, 1] == ID["apple"]).sum()) == 20
+    assert "another level" not in _joined(m)
