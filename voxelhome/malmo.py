@@ -272,7 +272,8 @@ def _agent_section(root: ET.Element, path: Path) -> ET.Element:
     return agents[0]
 
 
-def _number(el: ET.Element, name: str, where: str, default: float | None = None, limit: float = WORLD_LIMIT) -> float:
+def _number(el: ET.Element | dict, name: str, where: str, default: float | None = None,
+            limit: float = WORLD_LIMIT) -> float:
     """An xs:decimal attribute: digits and a point only (no exponent, NaN or infinity), |value| <= limit."""
     raw = el.get(name)
     if raw is None:
@@ -938,14 +939,14 @@ def _read_maze(path: Path, el: ET.Element, notes: list[str]) -> _Maze:
     rng = np.random.default_rng(seed)
     material = np.random.default_rng(material_seed if material_seed is not None else [seed, 1])
     blocks = {}
-    for name in ("StartBlock", "EndBlock", "PathBlock", "FloorBlock", "GapBlock", "OptimalPathBlock", "SubgoalBlock"):
-        b = _find(el, name)
+    for name in ("StartBlock", "EndBlock", "PathBlock", "FloorBlock", "GapBlock", "OptimalPathBlock"):
+        b = _find(el, name)  # a SubgoalBlock marks cells of the optimal path: drawn as the optimal path here
         if b is None:
-            if name in ("OptimalPathBlock", "SubgoalBlock"):
+            if name == "OptimalPathBlock":
                 continue
             raise MalmoError(f"{where} has no <{name}>")
         bw = f"{where} <{name}>"
-        types = (b.get("type") or "air").split()
+        types = (b.get("type") or "").split() or ["air"]
         h = _int(b, "height", bw, 1)
         var = _int(b, "heightVariance", bw, 0)
         if var:
@@ -956,10 +957,10 @@ def _read_maze(path: Path, el: ET.Element, notes: list[str]) -> _Maze:
     blocks["OptimalPathBlock"] = optimal
     gap = _find(el, "GapProbability")
     gw = f"{where} <GapProbability>"
-    p = _number(_text_as_attr(gap, "value"), "value", gw, 0.0) if gap is not None else 0.0
+    p = _number({"value": (gap.text or "").strip()}, "value", gw) if gap is not None else 0.0  # its text
     variance = _number(gap, "variance", gw, 0.0) if gap is not None else 0.0
-    diagonal = (_find(el, "AllowDiagonalMovement") is not None
-                and (_find(el, "AllowDiagonalMovement").text or "").strip() in ("true", "1"))
+    diagonal_el = _find(el, "AllowDiagonalMovement")
+    diagonal = diagonal_el is not None and (diagonal_el.text or "").strip() in ("true", "1")
     if diagonal:
         notes.append("MazeDecorator AllowDiagonalMovement: the maze may need diagonal steps, which voxelhome lacks")
     if _find(el, "Waypoints") is not None:
@@ -1003,13 +1004,6 @@ def _read_maze(path: Path, el: ET.Element, notes: list[str]) -> _Maze:
         goal = (scale * (end[0] + 0.5) + xo, 1 + optimal.height + yo, scale * (end[1] + 0.5) + zo)
         quit = (goal, 0.5 + scale / 2.0, producer.get("description") or "")
     return _Maze(shapes, begin, quit)
-
-
-def _text_as_attr(el: ET.Element, name: str) -> ET.Element:
-    """An element whose text is read as attribute `name` (for simpleContent like GapProbability)."""
-    proxy = ET.Element("value")
-    proxy.set(name, (el.text or "").strip() or "0")
-    return proxy
 
 
 def _maze_seed(el: ET.Element, name: str, where: str) -> int | None:
