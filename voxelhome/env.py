@@ -48,19 +48,12 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from voxelhome.blocks import BLOCKS, BY_NAME, ITEM_IDS, WALL
+from voxelhome.blocks import BLOCKS, ITEM_IDS, WALL, BY_NAME
 from voxelhome.errors import TaskError
 from voxelhome.house import House
 from voxelhome.houses import get_house
 from voxelhome.tasks import (
-    INVALID_REWARD,
-    MISSION_GOAL,
-    STEP_REWARD,
-    SUCCESS_REWARD,
-    Task,
-    make_task,
-    state_count,
-    task_shape,
+    INVALID_REWARD, MISSION_GOAL, STEP_REWARD, SUCCESS_REWARD, Task, make_task, state_count, task_shape,
 )
 from voxelhome.world import HEADING_DX, HEADING_DY, Heading, World
 
