@@ -534,18 +534,20 @@ def _params(d: dict[str, Any]) -> tuple[tuple[str, Any], ...]:
 
 
 # SEAPoT as the paper describes it, then each choice beyond the paper switched on alone (the
-# default's value of one field of `seapot.transfer.PAPER`), then the default (all of them).
-_EXTENSIONS = (
-    ("+ model change signal", {"signals": ("bocpd", "model")}),
-    ("+ planning composition", {"composition": "planning"}),
-    ("+ model optimism", {"optimism": "model"}),
-    ("+ target-value potential", {"potential": "target_value"}),
-    ("+ no active exploration", {"active_epsilon": 0.0}),
-    ("+ shared task slices", {"share_dynamics": True}),
-    ("+ m_new = 5", {"m_new": 5}),
+# default's value of one field of `seapot.transfer.PAPER`), then the default without each of
+# them (that field at the paper's value), then the default (all of them).
+_EXTENSIONS = (  # (the paper plus it, the default without it, the default's values)
+    ("+ model change signal", "default, Bayesian signal only", {"signals": ("bocpd", "model")}),
+    ("+ planning composition", "default, the paper's composition", {"composition": "planning"}),
+    ("+ model optimism", "default, classic R-MAX optimism", {"optimism": "model"}),
+    ("+ target-value potential", "default, source-value potential", {"potential": "target_value"}),
+    ("+ no active exploration", "default, active exploration 1%", {"active_epsilon": 0.0}),
+    ("+ shared task slices", "default, task slices apart", {"share_dynamics": True}),
+    ("+ m_new = 5", "default, m_new = 1", {"m_new": 5}),
 )
 SEAPOT_PAPER = MethodSpec("SEAPoT as in the paper", "seapot", _params(PAPER))
-ABLATION = (SEAPOT_PAPER, *(MethodSpec(label, "seapot", _params({**PAPER, **change})) for label, change in _EXTENSIONS),
+ABLATION = (SEAPOT_PAPER, *(MethodSpec(plus, "seapot", _params({**PAPER, **change})) for plus, _, change in _EXTENSIONS),
+            *(MethodSpec(minus, "seapot", _params({k: PAPER[k] for k in change})) for _, minus, change in _EXTENSIONS),
             MethodSpec("SEAPoT (default)", "seapot"))
 SIGNAL_NAMES = ("bocpd", "model", "active")
 
@@ -578,7 +580,8 @@ def _analyse_ablation(data: ClaimData) -> dict[str, Any]:
                      f"(last {k}: {paper[f'last_{k}']['mean']:.1f}), the default {default['average']['mean']:.1f} "
                      f"(last {k}: {default[f'last_{k}']['mean']:.1f}); optimal {t['optimal']:.1f}")
     return {"per_env": rows, "verdict": "measured", "table": table,
-            "summary": "; ".join(parts) + ". The table gives each extension switched on alone."}
+            "summary": "; ".join(parts) + ". The table gives each extension switched on alone, from SEAPoT as "
+                       "in the paper (+ ...), then the default with each back at the paper's value (default, ...)."}
 
 
 CLOSURE_SIZES = (1, 2, 3, 4, 6)
