@@ -7,7 +7,8 @@ tests/data/malmo/README.md (a copy of ../shared/malmo-missions/README.md).
 
 from __future__ import annotations
 
-import time
+import contextlib
+import tracemalloc
 import warnings
 from pathlib import Path
 
@@ -309,16 +310,28 @@ ROBUSTNESS = {
 }
 
 
+@contextlib.contextmanager
+def _at_most_mb(limit: float):
+    """Peak memory allocated inside the block (numpy reports to tracemalloc) stays under `limit`
+    MB: a shape listed block by block before clipping would take gigabytes."""
+    tracemalloc.start()
+    try:
+        yield
+        peak = tracemalloc.get_traced_memory()[1] / 2**20
+    finally:
+        tracemalloc.stop()
+    assert peak < limit, f"{peak:.0f} MB allocated"
+
+
 @pytest.mark.parametrize("case", list(ROBUSTNESS))
 def test_robustness_one_malmo_error_line_exit_2(tmp_path, case, capsys):
     from seapot.cli import main
 
     text, fragment = ROBUSTNESS[case]
     xml = _write(tmp_path, text, f"{case}.xml")
-    began = time.perf_counter()
-    with pytest.raises(MalmoError) as info:
-        load_mission(xml)
-    assert time.perf_counter() - began < 2.0
+    with _at_most_mb(64):  # what is refused is never materialised (no time asserts: see benchmarks/)
+        with pytest.raises(MalmoError) as info:
+            load_mission(xml)
     assert fragment in str(info.value) and "\n" not in str(info.value) and f"{case}.xml" in str(info.value)
     toml = tmp_path / f"{case}.toml"
     toml.write_text(f'[world]\nmalmo = "{xml.name}"\n[task]\ngoal = "start"\n')
@@ -333,32 +346,26 @@ def test_shapes_are_clipped_before_they_are_listed(tmp_path):
             '<DrawSphere x="0" y="20000" z="0" radius="10000" type="stone"/>'  # entirely above the build height
             '<DrawLine x1="-29000000" y1="200" z1="0" x2="29000000" y2="201" z2="3" type="stone"/>'  # 5.8e7 blocks
             '<DrawSphere x="2" y="4000" z="2" radius="3990" type="glass"/>')  # reaches down to y=10
-    began = time.perf_counter()
-    m = _load(_write(tmp_path, _mission(draw)))
-    assert time.perf_counter() - began < 2.0
+    with _at_most_mb(64):
+        m = _load(_write(tmp_path, _mission(draw)))
     assert (m.world.width, m.world.depth) == (4, 4) and not m.world.blocked.any()
 
 
 def test_a_line_crossing_the_levels_keeps_only_its_blocks_there(tmp_path):
     # 2,000,001 steps, rising 2,000 blocks: about 1,000 steps per level, only those are listed.
     draw = '<DrawLine x1="-1000000" y1="-996" z1="2" x2="1000000" y2="1004" z2="2" type="glass"/>'
-    began = time.perf_counter()
-    with pytest.raises(MalmoError, match=r"spans 3,00\d x 3 "):  # y 3..5 at x around 0, z 0..2
+    with _at_most_mb(64), pytest.raises(MalmoError, match=r"spans 3,00\d x 3 "):  # y 3..5 at x around 0, z 0..2
         load_mission(_write(tmp_path, _mission(draw)))
-    assert time.perf_counter() - began < 2.0
 
 
 def test_the_largest_floor_loads_and_builds_the_env_quickly(tmp_path):
     n = MAX_SIDE
     draw = (f'<DrawCuboid x1="0" y1="3" z1="0" x2="{n - 1}" y2="3" z2="{n - 1}" type="planks"/>'
             f'<DrawBlock x="{n - 1}" y="3" z="{n - 1}" type="gold_block"/>')
-    began = time.perf_counter()
-    m = _load(_write(tmp_path, _mission(draw)))
+    m = _load(_write(tmp_path, _mission(draw)))  # its time: benchmarks/malmo_floor.py (target 2 s)
     env = VoxelHomeEnv(house=m.world, task={"kind": "navigate", "goal": "gold_block"}, start=m.start)
     env.reset(seed=0)
-    elapsed = time.perf_counter() - began
     assert (m.world.width, m.world.depth) == (n, n)
-    assert elapsed < 3.0  # target 2 s: about 1.5 s on a loaded 2-core machine (docs/malmo.md); 2048 took 9 s
     assert env.true_distance(np.array([env.state]))[0] == n - 0.5  # facing south: n - 1 free cells ahead
 
 
