@@ -2,17 +2,26 @@
 
 `ViewerApp` owns the server, the env, a `Driver` and an agent, all made by the scenario's run
 (`web.scenarios`: as `seapot run` makes them), so new methods plug in without touching this
-file; tests may inject an `agent_factory(env, method, params)`. A
-background thread steps the driver while playing; GUI callbacks and clicks run on viser's
-thread pool. Two locks keep them apart, always taken in this order: `run_lock` (the current
-env / agent / driver, swapped on a restart) and then `world.lock` (the voxels). A click is
-turned into a world edit on the server: the click's ray is walked through the voxel grid
-(`web.raycast`), and the edit reaches every connected browser because the scene is the
-server's, not a client's.
+file; tests may inject an `agent_factory(env, method, params)`. A background thread prepares
+the run (numba kernels warmed off the page's path, `web.warmup`, then the agent built) and then
+steps the driver while playing; the page shows the house before the agent is ready. GUI
+callbacks and clicks run on viser's thread pool. Two locks keep them apart, always taken in
+this order: `run_lock` (the current env / agent / driver, swapped on a restart) and then
+`world.lock` (the voxels). A click is turned into a world edit on the server: the click's ray
+is walked through the voxel grid (`web.raycast`), and the edit reaches every connected browser
+because the scene is the server's, not a client's. Edits that would make the task impossible
+are refused with the reason (`web.checks`).
 
-Controls: play / pause / step / reset, speed, scenario, method, n and active_epsilon; layers; a
-readout of episode, step, reward and the last event; plots of reward per episode and of the
-watched state's sensor readings and change probability (the paper's Figure 1).
+The control panel has a status (episode, step, reward, the agent's mode explained, and the
+numbers behind selective exploration, `web.readout`) above three tabs:
+
+- Run: play / pause / step / reset, speed, "pause on change detected", the event log (the
+  last 20 events with episode and step), keyboard control, the legend (`web.legend`), layers
+  and camera (top-down, follow the agent).
+- Setup: scenario, method (by title), n and active_epsilon, the side-by-side comparison (R-MAX
+  without transfer as a ghost agent on the same edits), what a click does.
+- Plots: reward per episode (both agents when comparing), and the watched state's sensor
+  readings and change probability (the paper's Figure 1).
 
 The change-probability plot uses, when the agent has one, `agent.change_probability(state)`
 (the detector's current probability for a state); otherwise it shows the probabilities of the
@@ -22,45 +31,48 @@ The change-probability plot uses, when the agent has one, `agent.change_probabil
 from __future__ import annotations
 
 import contextlib
+import errno
 import io
 import socket
 import threading
 import time
-from pathlib import Path
 from collections import deque
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 import viser
 
 from seapot.driver import Driver
-from seapot.events import (
-    ChangeDetected,
-    EpisodeEnded,
-    Event,
-    EventBus,
-    ExplorationStep,
-    StepTaken,
-)
+from seapot.events import ChangeDetected, EpisodeEnded, Event, EventBus, ExplorationStep, StepTaken
 from seapot.exceptions import ConfigError
 from voxelhome.blocks import AIR, BLOCKS, OBSTACLE
 from voxelhome.errors import WorldEditError
-from voxelhome.world import FEET
-from web.methods import AgentFactory, method_names
-from web.raycast import raycast
+from voxelhome.world import FEET, HEADING_DX, HEADING_DY
+from web.checks import edit_problem
+from web.legend import legend_html
+from web.methods import AgentFactory, method_names, method_title
+from web.raycast import agent_hit, raycast
+from web.readout import RunReadout, explain_mode
 from web.scenarios import ViewerScenario, house_scenarios, resolve_scenario, scenario_files
-from web.scene import HouseScene, LayerToggles
+from web.scene import LAYER_LABELS, HouseScene, LayerToggles, cell_center
+from web.warmup import warm_up
 
 HISTORY_CAP = 400  # readings kept per state for the change plot
 PLOT_PERIOD = 0.25  # seconds between plot refreshes while playing
+SPEED_RANGE = (1, 200)  # agent steps per second (the slider's range; `seapot serve --speed`)
+COMPARE_METHOD = "rmax"  # the side-by-side ghost: learning from nothing, on the same edits
+PICK_UP, PUT_DOWN = 3, 4  # voxelhome.Actions
+KEYS = (("arrowup", "forward", 0), ("arrowleft", "turn left", 1), ("arrowright", "turn right", 2),
+        ("space", "pick up / put down", None))
 
 
 class PortInUseError(ConfigError):
-    """The requested port is taken; viser would silently move to the next one."""
+    """The requested port cannot be had: taken, or refused for lack of permission."""
 
 
 def check_port_free(host: str, port: int) -> None:
-    """Raise `PortInUseError` when something already listens on `host:port`.
+    """Raise `PortInUseError` when `host:port` cannot be listened on, saying why.
 
     Probed with SO_REUSEADDR, as a server binds, so a port left in TIME_WAIT by a server that
     just stopped counts as free.
@@ -70,6 +82,14 @@ def check_port_free(host: str, port: int) -> None:
         try:
             s.bind((host, port))
         except OSError as exc:
+            if exc.errno in (errno.EACCES, errno.EPERM):
+                raise PortInUseError(
+                    f"port {port} on {host} needs privileges this user lacks ({exc.strerror}; ports below 1024 "
+                    f"are reserved); choose another with --port (--port 0 picks a free one)"
+                ) from None
+            if exc.errno == errno.EADDRNOTAVAIL:
+                raise PortInUseError(f"cannot listen on {host}: no such address on this machine "
+                                     f"({exc.strerror}); try --host 127.0.0.1 or 0.0.0.0") from None
             raise PortInUseError(
                 f"port {port} on {host} is taken ({exc.strerror}); stop whatever uses it or choose "
                 f"another with --port (--port 0 picks a free one)"
@@ -81,6 +101,37 @@ def free_port(host: str = "127.0.0.1") -> int:
     with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET, socket.SOCK_STREAM) as s:
         s.bind((host, 0))
         return int(s.getsockname()[1])
+
+
+def public_address() -> str:
+    """This machine's address on its network (the one other machines reach), else 127.0.0.1.
+
+    A UDP socket "connected" to an outside address picks the interface a packet would leave
+    by; nothing is sent.
+    """
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        try:
+            s.connect(("192.0.2.1", 9))  # TEST-NET-1: never routed anywhere real
+            return str(s.getsockname()[0])
+        except OSError:
+            return "127.0.0.1"
+
+
+def page_address(host: str, port: int) -> str:
+    """The address to open for a server listening on `host`: a wildcard becomes this machine's."""
+    if host in ("0.0.0.0", ""):
+        host = public_address()
+    elif host == "::":
+        host = "[::1]"
+    elif ":" in host:
+        host = f"[{host}]"
+    return f"http://{host}:{port}"
+
+
+def n_max(world) -> int:
+    """The largest closure size n worth offering: enough steps to reach any cell of the house
+    from any other (moves plus the turns on the way), beyond which the closure stops growing."""
+    return int(world.width + world.depth + 2)
 
 
 @dataclass
@@ -96,6 +147,41 @@ class RunStats:
     counts: dict[str, int] = field(default_factory=dict)
 
 
+@dataclass
+class Ghost:
+    """The side-by-side run: another method on the same scenario and the same edits."""
+
+    method: str
+    env: object
+    agent: object
+    driver: Driver
+    schedule: object
+    episode_rewards: list[float] = field(default_factory=list)
+    pending: deque = field(default_factory=deque)  # user edits it could not take yet (its agent stood there)
+
+
+class _Steered:
+    """The agent, with its next action chosen by a person (keyboard control).
+
+    The agent still acts (so its own bookkeeping stays as it expects) and observes the outcome
+    (so it learns from what the person did); only the action taken is the person's.
+    """
+
+    def __init__(self, agent, action: int) -> None:
+        self._agent, self._action = agent, int(action)
+
+    def act(self, state: int) -> int:
+        self._agent.act(state)
+        return self._action
+
+    @property
+    def mode(self) -> str:
+        return "manual"
+
+    def __getattr__(self, name):
+        return getattr(self._agent, name)
+
+
 class ViewerApp:
     """The viewer: serve it with `start()`, stop it with `close()`.
 
@@ -106,6 +192,8 @@ class ViewerApp:
         shadows: let the lights cast shadows (slow in software WebGL; tests turn them off).
         speed: agent steps per second while playing.
         playing: start playing at once.
+        compare: run R-MAX without transfer beside the agent (a ghost on the same edits).
+        warm: warm the numba kernels before the first step (`web.warmup`).
     """
 
     def __init__(
@@ -115,12 +203,16 @@ class ViewerApp:
         shadows: bool = True,
         speed: float = 6.0,
         playing: bool = True,
+        compare: bool = False,
+        warm: bool = True,
     ) -> None:
         self.scenario = scenario or resolve_scenario(None)
         self.agent_factory = agent_factory
         self.shadows = shadows
         self.speed = float(speed)
         self.playing = playing
+        self.compare = compare
+        self.warm = warm
         self.method = self.scenario.method
         self.params = dict(self.scenario.params)
         self.run_lock = threading.RLock()
@@ -131,27 +223,44 @@ class ViewerApp:
         self.driver: Driver | None = None
         self.bus: EventBus | None = None
         self.schedule = None  # a scenario file's scripted edits
+        self.ghost: Ghost | None = None
         self.stats = RunStats()
+        self.readout = RunReadout(1)
         self.events: deque[Event] = deque(maxlen=2000)  # recent non-step events, for tests and the readout
+        self.ready = threading.Event()  # set once the first run is built (or failed to be)
+        self.warmup_report: dict | None = None
+        self.pause_on_change = False
+        self.top_down = False
+        self.follow = False
+        self._start_error: BaseException | None = None
+        self._pause_now = False
         self._history: dict[int, deque] = {}
         self._watched_change: int | None = None
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self._gui: dict[str, object] = {}
+        self._choices: dict[str, str] = {}
+        self._method_titles: dict[str, str] = {}
         self._plots_dirty = True
         self._last_plot = 0.0
         self._gui_stale = False
         self._closed = False
+        self._followed: tuple[float, float] | None = None
+        self._in_plots_tab = False
 
     # -- life cycle ------------------------------------------------------------------------
-    def start(self, host: str = "127.0.0.1", port: int = 8080) -> str:
+    def start(self, host: str = "127.0.0.1", port: int = 8080, wait: bool = True) -> str:
         """Start the server and the stepping thread; returns the page's address.
 
+        The page shows the house at once; the agent is prepared on the stepping thread. With
+        `wait`, return only once it is ready (and raise what preparing it raised).
+
         Raises:
-            PortInUseError: `port` is taken (checked before viser could move to another).
+            PortInUseError: `port` cannot be had (checked before viser could move to another).
+            ConfigError: the run cannot be built (with `wait`).
         """
         if port == 0:
-            port = free_port(host)
+            port = free_port(host if host not in ("", "0.0.0.0") else "127.0.0.1")
         check_port_free(host, port)
         with contextlib.redirect_stdout(io.StringIO()):  # viser's banner; we print the address ourselves
             server = viser.ViserServer(host=host, port=port, label="seapot", verbose=False)
@@ -161,11 +270,19 @@ class ViewerApp:
         self.server = server
         try:
             self._setup_server(server)
+            if wait:
+                self.wait_ready()
         except BaseException:
             self.close()
             raise
-        shown = "127.0.0.1" if host in ("0.0.0.0", "::") else host
-        return f"http://{shown}:{port}"
+        return page_address(host, port)
+
+    def wait_ready(self, timeout: float = 300.0) -> None:
+        """Block until the first run is built; raise what building it raised."""
+        if not self.ready.wait(timeout):
+            raise TimeoutError("the viewer's agent was not ready in time")
+        if self._start_error is not None:
+            raise self._start_error
 
     def _setup_server(self, server: viser.ViserServer) -> None:
         server.gui.configure_theme(control_width="medium", dark_mode=False, show_logo=False, show_share_button=False)
@@ -176,11 +293,33 @@ class ViewerApp:
         server.scene.set_up_direction("+z")
         self.scene = HouseScene(server)
         self._build_gui()
-        self.restart()
+        # The house as the agent will first see it, drawn before the agent exists.
+        preview = self.scenario.make_env()
+        preview.reset(seed=0)
+        self.scene.bind(preview, EventBus(), None)
+        self.env = preview
+        self._frame_camera()
+        self._refresh_gui(force=True)
         server.scene.on_click()(lambda ev: self._on_click(ev, remove=self._click_removes()))
         server.scene.on_click(modifier="shift")(lambda ev: self._on_click(ev, remove=True))
-        self._thread = threading.Thread(target=self._loop, name="seapot-viewer-stepper", daemon=True)
+        self._thread = threading.Thread(target=self._prepare_and_loop, name="seapot-viewer-stepper", daemon=True)
         self._thread.start()
+
+    def _prepare_and_loop(self) -> None:
+        try:
+            if self.warm and self.agent_factory is None:
+                methods = [self.method] + ([COMPARE_METHOD] if self.compare else [])
+                self.warmup_report = warm_up(self.scenario, methods, self.params)
+            if not self._stop.is_set():
+                self.restart()
+        except BaseException as exc:  # shown on the page; start(wait=True) raises it
+            self._start_error = exc
+            self.stats.last_event = f"cannot start the run: {exc}"
+            self.playing = False
+            self._refresh_gui(force=True)
+        finally:
+            self.ready.set()
+        self._loop()
 
     @property
     def port(self) -> int:
@@ -208,7 +347,7 @@ class ViewerApp:
 
     # -- the run ---------------------------------------------------------------------------
     def restart(self, scenario: ViewerScenario | None = None, method: str | None = None,
-                params: dict | None = None) -> None:
+                params: dict | None = None, compare: bool | None = None) -> None:
         """Start over in a pristine source world, with a new agent of `method`.
 
         Raises:
@@ -218,55 +357,149 @@ class ViewerApp:
             scenario = scenario or self.scenario
             method = method or self.method
             params = {**self.params, **(params or {})}
+            compare = self.compare if compare is None else compare
+            reframe = self.driver is None or scenario is not self.scenario
             bus = EventBus()
             env, agent, driver, schedule = scenario.start(method, params, bus, self.agent_factory)
+            ghost = self._make_ghost(scenario, params) if compare else None
             if self.env is not None:
                 self.env.close()
-            self.scenario, self.method, self.params = scenario, method, params
+            if self.ghost is not None:
+                self.ghost.env.close()
+            self.scenario, self.method, self.params, self.compare = scenario, method, params, compare
             self.env, self.agent, self.bus, self.driver, self.schedule = env, agent, bus, driver, schedule
+            self.ghost = ghost
             self.stats = RunStats()
+            self.readout = RunReadout(_n_states(env), self._state_text)
             self.events.clear()
             self._history.clear()
             self._watched_change = None
+            self._pause_now = False
             bus.subscribe(self._on_event)
+            bus.subscribe(self.readout)
             self.scene.bind(env, bus, agent)
-            self._frame_camera()
+            if reframe:
+                self._frame_camera()
             if schedule is not None:
                 with env.unwrapped.world.lock:
                     schedule.apply_due(driver)  # what the file scripts for before the first step
             driver.reset()
+            if ghost is not None:
+                ghost.schedule.apply_due(ghost.driver)
+                ghost.driver.reset()
+                self.scene.show_ghost(ghost.env.unwrapped, ghost.driver.state)
+            else:
+                self.scene.show_ghost(None, None)
             self.scene.show_state(driver.state)
             self.scene.flush()
             self._record_reading(driver.state, None)
+            self._sync_setup_gui()
             self._plots_dirty = True
             self._refresh_gui(force=True)
 
-    def _frame_camera(self) -> None:
+    def _make_ghost(self, scenario: ViewerScenario, params: dict) -> Ghost:
+        gbus = EventBus()
+        env, agent, driver, schedule = scenario.start(COMPARE_METHOD, params, gbus, None)
+        ghost = Ghost(COMPARE_METHOD, env, agent, driver, schedule)
+        gbus.subscribe(lambda e: ghost.episode_rewards.append(float(e.total_reward))
+                       if isinstance(e, EpisodeEnded) else None)
+        gbus.subscribe(lambda e: setattr(self, "_plots_dirty", True) if isinstance(e, EpisodeEnded) else None)
+        return ghost
+
+    def camera_pose(self, top_down: bool | None = None) -> dict:
+        """Where the camera goes to frame the house: position, look_at, up, fov (radians)."""
+        top_down = self.top_down if top_down is None else top_down
         world = self.env.unwrapped.world
         W, D = world.width, world.depth
         cx, cy = W / 2, -D / 2
         size = max(W, D)
-        cam = self.server.initial_camera
-        cam.look_at = (cx + 0.2 * size, cy, 0.5)  # the control panel covers the right of the page
-        cam.position = (cx, cy - 0.95 * size - 1, 1.25 * size + 3)
-        cam.up = (0.0, 0.0, 1.0)
-        cam.fov = 55.0 * np.pi / 180.0
+        if top_down:  # straight down, north up (a hair south of vertical keeps the orbit defined)
+            return {"position": (cx + 0.2 * size, cy - 0.02 * size, 1.45 * size + 4),
+                    "look_at": (cx + 0.2 * size, cy, 0.5),
+                    "up": (0.0, 0.0, 1.0), "fov": 55.0 * np.pi / 180.0}
+        # The control panel covers the right of the page: look a little right of the centre.
+        return {"position": (cx, cy - 0.95 * size - 1, 1.25 * size + 3), "look_at": (cx + 0.2 * size, cy, 0.5),
+                "up": (0.0, 0.0, 1.0), "fov": 55.0 * np.pi / 180.0}
 
-    def step(self, n: int = 1) -> None:
-        """Advance the agent by `n` steps (whether playing or not)."""
+    def _frame_camera(self) -> None:
+        """Frame the house for pages that open from now on and for every open page."""
+        pose = self.camera_pose()
+        cam = self.server.initial_camera
+        cam.look_at = pose["look_at"]
+        cam.position = pose["position"]
+        cam.up = pose["up"]
+        cam.fov = pose["fov"]
+        for client in list(self.server.get_clients().values()):
+            _place_camera(client, pose)
+        self._followed = None
+
+    def step(self, n: int = 1, action: int | None = None) -> int:
+        """Advance the agent by `n` steps (whether playing or not); returns the steps taken.
+
+        `action`: take this action instead of the agent's (keyboard control; the agent still
+        observes what happened). Stops early when "pause on change detected" pauses the run.
+        """
+        taken = 0
         with self.run_lock:
+            if self.driver is None:
+                return 0
             world = self.env.unwrapped.world
             for _ in range(n):
                 with world.lock:
                     if self.schedule is not None:
                         self.schedule.apply_due(self.driver)  # scripted edits, as the headless runner does
-                    res = self.driver.step()  # after an episode's end, this starts the next one
+                    agent = self.driver.agent
+                    if action is not None:
+                        self.driver.agent = _Steered(agent, action)
+                    try:
+                        res = self.driver.step()  # after an episode's end, this starts the next one
+                    finally:
+                        self.driver.agent = agent
                     self._record_reading(res.next_state, res.info.get("distance"))
+                self._step_ghost()
                 self.stats.step = self.driver.t
                 self.stats.reward = self.driver.total_reward
                 self.stats.total_steps += 1
+                taken += 1
+                if self._pause_now:
+                    self._pause_now = False
+                    self.playing = False
+                    self._sync_play_button()
+                    break
             self.scene.flush()
-        self._refresh_gui()
+        self._refresh_gui(force=not self.playing)
+        return taken
+
+    def _step_ghost(self) -> None:
+        g = self.ghost
+        if g is None:
+            return
+        world = g.env.unwrapped.world
+        with world.lock:
+            while g.pending:
+                kind, x, y, block = g.pending[0]
+                try:
+                    world.place(x, y, block, FEET) if kind == "place" else world.remove(x, y)
+                except WorldEditError:
+                    if world.agent_cell == (x, y):
+                        break  # its agent stands there: it gets the edit once it moves on
+                g.pending.popleft()
+            g.schedule.apply_due(g.driver)
+            g.driver.step()
+        self.scene.show_ghost(g.env.unwrapped, g.driver.state)
+
+    def manual(self, what: str) -> str:
+        """Keyboard control: "forward", "left", "right" or "use" (pick up or put down)."""
+        with self.run_lock:
+            if self.driver is None:
+                return "the agent is not ready yet"
+            self.pause()
+            if what == "use":
+                action = PUT_DOWN if self.scene.carrying() else PICK_UP
+            else:
+                action = {"forward": 0, "left": 1, "right": 2}[what]
+            self.step(1, action=action)
+            return f"you: {what}"
 
     def play(self) -> None:
         self.playing = True
@@ -282,7 +515,7 @@ class ViewerApp:
         while not self._stop.is_set():
             now = time.perf_counter()
             dt, last = now - last, now
-            if self.playing:
+            if self.playing and self.driver is not None:
                 budget = min(budget + dt * self.speed, max(1.0, self.speed * 0.25))
                 n = int(budget)
                 if n:
@@ -316,6 +549,8 @@ class ViewerApp:
             if series:
                 visit, reading, _ = series[-1]
                 series[-1] = (visit, reading, max(float(event.probability), series[-1][2]))
+            if self.pause_on_change:
+                self._pause_now = True
         self._plots_dirty = True
 
     def _state_text(self, state: int) -> str:
@@ -342,12 +577,19 @@ class ViewerApp:
         """Drop a block at feet level on floor cell (x, y); returns what happened.
 
         Raises:
-            WorldEditError: outside the house, on the agent, or the cell is taken.
+            WorldEditError: outside the house, on the agent, the cell is taken, or the block
+                would make the task impossible (on a task landmark, or cutting one off).
         """
         with self.run_lock:
             world = self.env.unwrapped.world
             with world.lock:
+                if self.driver is not None and world.inside(x, y) and not world.is_blocked(x, y):
+                    problem = edit_problem(self.env, x, y, block)
+                    if problem is not None:
+                        raise WorldEditError(problem)
                 edit = world.place(x, y, block, FEET)
+            if self.ghost is not None:
+                self.ghost.pending.append(("place", x, y, block))
         text = f"placed {BLOCKS[edit.block].name} at ({x}, {y})"
         self._note(text)
         return text
@@ -362,6 +604,8 @@ class ViewerApp:
             world = self.env.unwrapped.world
             with world.lock:
                 edits = world.remove(x, y)
+            if self.ghost is not None:
+                self.ghost.pending.append(("remove", x, y, None))
         names = sorted({BLOCKS[e.block].name for e in edits})
         text = f"removed {', '.join(names)} at ({x}, {y})"
         self._note(text)
@@ -380,6 +624,11 @@ class ViewerApp:
             world = self.env.unwrapped.world
             with world.lock:
                 hit = raycast(world.voxels, origin, direction)
+                if self.driver is not None:
+                    ax, ay, _ = self.agent_pose()
+                    t_agent = agent_hit(origin, direction, (ax, ay))
+                    if t_agent is not None and (hit is None or t_agent < hit.distance):
+                        raise WorldEditError(f"that is the agent, at ({ax}, {ay}); click a floor cell beside it")
                 if hit is None:
                     raise WorldEditError("the click hit nothing in the house")
                 if remove:
@@ -398,7 +647,7 @@ class ViewerApp:
             self.edit_from_ray(event.ray_origin, event.ray_direction, remove=remove)
         except WorldEditError as exc:
             try:
-                event.client.add_notification("Cannot edit there", str(exc), auto_close_seconds=3.0, color="red")
+                event.client.add_notification("Cannot edit there", str(exc), auto_close_seconds=4.0, color="red")
             except Exception:
                 pass
             self._note(f"edit refused: {exc}")
@@ -408,12 +657,11 @@ class ViewerApp:
 
     def _note(self, text: str) -> None:
         self.stats.last_event = text
+        self.readout.note(self.stats.episode, self.stats.step, text)
         self._refresh_gui(force=True)
 
     def cell_ahead(self) -> tuple[int, int]:
         """The cell in front of the agent (may be outside the house or blocked)."""
-        from voxelhome.world import HEADING_DX, HEADING_DY
-
         x, y, heading = self.env.unwrapped.pose(self.driver.state)
         return x + HEADING_DX[heading], y + HEADING_DY[heading]
 
@@ -425,46 +673,91 @@ class ViewerApp:
     def _build_gui(self) -> None:
         gui = self.server.gui
         g = self._gui
-        g["status"] = gui.add_markdown("")
-        with gui.add_folder("Run"):
-            g["play"] = gui.add_button("Pause" if self.playing else "Play", icon=None)
+        g["status"] = gui.add_markdown("*Preparing the agent...*")
+        tabs = gui.add_tab_group()
+        g["tabs"] = tabs
+        with tabs.add_tab("Run"):
+            g["play"] = gui.add_button("Pause" if self.playing else "Play")
             g["step"] = gui.add_button("Step")
             g["reset"] = gui.add_button("Reset (source world, new agent)")
-            g["speed"] = gui.add_slider("Steps / s", min=1, max=200, step=1, initial_value=self.speed)
-        with gui.add_folder("Setup"):
+            g["speed"] = gui.add_slider("Steps / s", min=SPEED_RANGE[0], max=SPEED_RANGE[1], step=1,
+                                        initial_value=min(max(self.speed, SPEED_RANGE[0]), SPEED_RANGE[1]))
+            g["pause_on_change"] = gui.add_checkbox("Pause on change detected", initial_value=self.pause_on_change)
+            with gui.add_folder("Event log (newest first)"):
+                g["log"] = gui.add_markdown(self.readout.log_markdown())
+            with gui.add_folder("Keyboard: take over the agent", expand_by_default=False):
+                gui.add_markdown("**Up** forward, **left / right** turn, **space** pick up or put down "
+                                 "(pauses the run; the agent learns from what you do). Click the 3D view first.")
+                for key, label, _ in KEYS:
+                    g[f"key_{key}"] = gui.add_button(f"{label} ({'space' if key == 'space' else key[5:]})")
+            with gui.add_folder("Legend"):
+                g["legend"] = gui.add_html(legend_html())
+            with gui.add_folder("View"):
+                for key in LayerToggles.__dataclass_fields__:
+                    g[f"layer_{key}"] = gui.add_checkbox(LAYER_LABELS[key], initial_value=getattr(LayerToggles(), key))
+                g["top_down"] = gui.add_checkbox("Top-down view", initial_value=self.top_down)
+                g["follow"] = gui.add_checkbox("Camera follows the agent", initial_value=self.follow)
+                g["frame"] = gui.add_button("Frame the house")
+        with tabs.add_tab("Setup"):
             self._choices = self._scenario_choices()
             g["scenario"] = gui.add_dropdown("Scenario", tuple(self._choices), initial_value=self._label(self.scenario))
-            methods = method_names()
-            if self.method not in methods:
-                methods = [self.method, *methods]
-            g["method"] = gui.add_dropdown("Method", tuple(methods), initial_value=self.method)
-            g["n"] = gui.add_slider("SEAPoT n (closure steps)", min=1, max=8, step=1,
-                                    initial_value=int(self.params.get("n", 2)))
-            g["active_epsilon"] = gui.add_slider("SEAPoT active exploration (epsilon)", min=0.0, max=0.5, step=0.01,
-                                          initial_value=float(self.params.get("active_epsilon", 0.0)))
+            self._method_titles = self._method_choices()
+            g["method"] = gui.add_dropdown("Method", tuple(self._method_titles),
+                                           initial_value=self._title_of(self.method))
+            n = int(self.params.get("n", 3))
+            g["n"] = gui.add_slider("SEAPoT n (closure steps)", min=1, max=max(n_max(self.scenario.file.target_world), n),
+                                    step=1, initial_value=n)
+            g["active_epsilon"] = gui.add_slider("SEAPoT active exploration (epsilon)", min=0.0, max=1.0, step=0.01,
+                                                 initial_value=float(self.params.get("active_epsilon", 0.0)))
+            g["compare"] = gui.add_checkbox(f"Side by side: {method_title(COMPARE_METHOD)} as a ghost",
+                                            initial_value=self.compare)
             g["apply"] = gui.add_button("Apply and restart")
-        with gui.add_folder("Edit"):
-            g["click"] = gui.add_dropdown("Click does", ("drop obstacle", "remove block"), initial_value="drop obstacle")
-            gui.add_markdown("Click a floor cell to drop an obstacle; **shift-click** a block to remove it.")
-        with gui.add_folder("Layers"):
-            for key in LayerToggles.__dataclass_fields__:
-                g[f"layer_{key}"] = gui.add_checkbox(key.replace("_", " "), initial_value=getattr(LayerToggles(), key))
-        with gui.add_folder("Plots"):
+            gui.add_markdown("*Mode* is which policy chose the agent's last action: **source** (the source "
+                             "policy), **explore** (exploring a sub-space), **local** (a solved local policy), "
+                             "**learn** (no transfer), **manual** (you).")
+            with gui.add_folder("Edit"):
+                g["click"] = gui.add_dropdown("Click does", ("drop obstacle", "remove block"),
+                                              initial_value="drop obstacle")
+                gui.add_markdown("Click a floor cell to drop an obstacle; **shift-click** a block to remove it. "
+                                 "Obstacles on the task's landmarks, or that cut the agent off from them, are "
+                                 "refused.")
+        with tabs.add_tab("Plots") as plots_tab:
+            g["plots_tab"] = plots_tab
+            self._in_plots_tab = True
             g["watch"] = gui.add_dropdown("Change plot shows", ("last change, else current", "current state"),
                                           initial_value="last change, else current")
-            g["reward_plot"] = gui.add_uplot(
-                (np.zeros(1), np.zeros(1)),
-                ({"label": "episode"}, {"label": "reward", "stroke": "#2a6", "width": 2}),
-                title="Reward per episode", scales={"x": {"time": False}}, aspect=1.6)
+            self._add_reward_plot()
             g["change_plot"] = gui.add_uplot(
                 (np.zeros(1), np.zeros(1), np.zeros(1)),
                 ({"label": "visit"}, {"label": "sensor", "stroke": "#d22", "width": 2, "scale": "d"},
                  {"label": "P(change)", "stroke": "#23d", "width": 2, "scale": "p"}),
                 title="Watched state", scales={"x": {"time": False}, "p": {"range": [0, 1], "auto": False},
                                                "d": {"auto": True}},
-                axes=({}, {"scale": "d", "label": "sensor"}, {"scale": "p", "side": 1, "label": "P(change)"}),
+                axes=({"incrs": INTEGER_INCRS}, {"scale": "d", "label": "sensor", "size": 56},
+                      {"scale": "p", "side": 1, "label": "P(change)"}),
                 aspect=1.6)
+            self._in_plots_tab = False
         self._wire_gui()
+
+    def _add_reward_plot(self) -> None:
+        """The reward plot: one series per agent (two when comparing side by side)."""
+        series = [{"label": "episode"}, {"label": self._title_of(self.method), "stroke": "#2a6", "width": 2}]
+        if self.compare:
+            series.append({"label": method_title(COMPARE_METHOD), "stroke": "#999", "width": 2, "dash": [6, 4]})
+        old = self._gui.get("reward_plot")
+        if old is not None and [s.get("label") for s in old.series] == [s["label"] for s in series]:
+            return
+        outer = contextlib.nullcontext() if self._in_plots_tab else self._gui["plots_tab"]
+        with outer:
+            handle = self.server.gui.add_uplot(
+                tuple(np.zeros(0) for _ in series), tuple(series),
+                title="Reward per episode", scales={"x": {"time": False}}, aspect=1.6,
+                # Integer ticks for episodes; room for "-1,000" on the reward axis.
+                axes=({"incrs": INTEGER_INCRS, "label": "episode"}, {"size": 64, "label": "reward"}),
+                order=old.order if old is not None else None)
+        if old is not None:
+            old.remove()
+        self._gui["reward_plot"] = handle
 
     def _wire_gui(self) -> None:
         g = self._gui
@@ -480,25 +773,53 @@ class ViewerApp:
 
         @g["reset"].on_click
         def _(_) -> None:
-            self._restart_from_gui(self.scenario, self.method, self.params)
+            self._restart_from_gui(self.scenario, self.method, self.params, self.compare)
 
         @g["speed"].on_update
         def _(_) -> None:
             self.speed = float(g["speed"].value)
 
+        @g["pause_on_change"].on_update
+        def _(_) -> None:
+            self.pause_on_change = bool(g["pause_on_change"].value)
+
         @g["apply"].on_click
         def _(_) -> None:
             params = {"n": int(g["n"].value), "active_epsilon": float(g["active_epsilon"].value)}
             try:
-                scenario = resolve_scenario(self._choices[g["scenario"].value])
+                scenario = self.scenario if self._label(self.scenario) == g["scenario"].value else \
+                    resolve_scenario(self._choices[g["scenario"].value])
             except ConfigError as exc:
                 self._note(f"cannot load the scenario: {exc}")
                 return
-            self._restart_from_gui(scenario, g["method"].value, params)
+            method = self._method_titles.get(g["method"].value, g["method"].value)
+            self._restart_from_gui(scenario, method, params, bool(g["compare"].value))
 
         for key in LayerToggles.__dataclass_fields__:
             handle = g[f"layer_{key}"]
             handle.on_update(lambda _, key=key, handle=handle: self.scene.set_toggles(**{key: handle.value}))
+
+        @g["top_down"].on_update
+        def _(_) -> None:
+            self.top_down = bool(g["top_down"].value)
+            self._frame_camera()
+
+        @g["follow"].on_update
+        def _(_) -> None:
+            self.follow = bool(g["follow"].value)
+            self._followed = None
+            self._follow_agent()
+
+        @g["frame"].on_click
+        def _(_) -> None:
+            self._frame_camera()
+
+        for key, _, _ in KEYS:
+            what = {"arrowup": "forward", "arrowleft": "left", "arrowright": "right", "space": "use"}[key]
+            g[f"key_{key}"].on_click(lambda _, what=what: self.manual(what))
+            command = self.server.gui.add_command(f"Agent: {what}", hotkey=key)
+            command.on_trigger(lambda _, what=what: self.manual(what))
+            g[f"command_{key}"] = command
 
         g["watch"].on_update(lambda _: self._mark_plots())
 
@@ -512,15 +833,35 @@ class ViewerApp:
             choices[label] = self.scenario.name
         return choices
 
+    def _method_choices(self) -> dict[str, str]:
+        """Menu entry (the method's title) -> method name."""
+        names = method_names()
+        if self.method not in names:
+            names = [self.method, *names]
+        return {method_title(name): name for name in names}
+
+    def _title_of(self, method: str) -> str:
+        return next((t for t, n in self._method_titles.items() if n == method), method_title(method))
+
     @staticmethod
     def _label(scenario: ViewerScenario) -> str:
         return f"file: {Path(scenario.name).name}" if scenario.name.endswith(".toml") else scenario.name
 
-    def _restart_from_gui(self, scenario, method, params) -> None:
+    def _restart_from_gui(self, scenario, method, params, compare=None) -> None:
         try:
-            self.restart(scenario, method, params)
+            self.restart(scenario, method, params, compare)
         except ConfigError as exc:
             self._note(f"cannot restart: {exc}")
+
+    def _sync_setup_gui(self) -> None:
+        """After a restart: the reward plot's series and the n slider's range fit the new run."""
+        g = self._gui
+        if "n" in g:
+            n = int(self.params.get("n", g["n"].value))
+            g["n"].max = max(n_max(self.env.unwrapped.world), n)
+            g["n"].value = n
+        if "reward_plot" in g:
+            self._add_reward_plot()
 
     def _mark_plots(self) -> None:
         self._plots_dirty = True
@@ -535,6 +876,25 @@ class ViewerApp:
         h = self._gui.get(key)
         return h.value if h is not None else default
 
+    def status_markdown(self) -> str:
+        """The status above the tabs."""
+        s = self.stats
+        if self.driver is None:
+            return (f"**{self.scenario.title}**  \n*Preparing the agent (the first start compiles numba kernels)...*"
+                    + (f"  \n{s.last_event}" if s.last_event != "-" else ""))
+        mode = getattr(self.agent, "mode", "-")
+        ghost = ""
+        if self.ghost is not None:
+            ghost = (f"  \nghost: {method_title(self.ghost.method)} · episode {self.ghost.driver.episode} · "
+                     f"reward {self.ghost.driver.total_reward:.0f}")
+        return (
+            f"**{self.scenario.title}**  \n"
+            f"{self._title_of(self.method)} · episode **{s.episode}** · step **{s.step}** · "
+            f"reward **{s.reward:.0f}**  \n"
+            f"mode **{explain_mode(mode)}**  \n"
+            f"{self.readout.numbers()}{ghost}"
+        )
+
     def _refresh_gui(self, force: bool = False) -> None:
         """Update the readout and plots; throttled unless forced (the loop catches up later)."""
         now = time.perf_counter()
@@ -544,24 +904,56 @@ class ViewerApp:
         self._last_plot = now
         self._gui_stale = False
         with self.run_lock:
-            if self.driver is None or "status" not in self._gui:
+            if "status" not in self._gui:
                 return
-            s = self.stats
-            mode = getattr(self.agent, "mode", "-")
-            self._gui["status"].content = (
-                f"**{self.scenario.title}**  \n"
-                f"method **{self.method}** · episode **{s.episode}** · step **{s.step}** · "
-                f"reward **{s.reward:.0f}** · mode {mode}  \n"
-                f"last event: {s.last_event}"
-            )
+            self._gui["status"].content = self.status_markdown()
+            if self.driver is None:
+                return
+            self._gui["log"].content = self.readout.log_markdown()
+            self._follow_agent()
             if self._plots_dirty:
                 self._plots_dirty = False
                 self._update_plots()
 
+    def _follow_agent(self) -> None:
+        """Camera follow: shift every page's camera by the agent's move since the last time."""
+        if not self.follow or self.driver is None:
+            return
+        x, y, _ = self.agent_pose()
+        (cx, cy), = cell_center([(x, y)])
+        if self._followed is None:
+            pose = self.camera_pose()
+            look = np.array(pose["look_at"], np.float64)
+            offset = np.array(pose["position"]) - look
+            pose = {**pose, "look_at": (cx, cy, 1.0), "position": tuple(np.array((cx, cy, 1.0)) + offset * 0.6)}
+            for client in list(self.server.get_clients().values()):
+                _place_camera(client, pose)
+        elif self._followed != (cx, cy):
+            dx, dy = cx - self._followed[0], cy - self._followed[1]
+            for client in list(self.server.get_clients().values()):
+                with contextlib.suppress(Exception):
+                    cam = client.camera
+                    look = np.asarray(cam.look_at) + (dx, dy, 0.0)
+                    cam.position = np.asarray(cam.position) + (dx, dy, 0.0)  # moves look_at along
+                    cam.look_at = look
+        self._followed = (cx, cy)
+
+    def reward_series(self) -> tuple[np.ndarray, ...]:
+        """What the reward plot shows: episodes, then each agent's reward (NaN where not yet)."""
+        runs = [self.stats.episode_rewards] + ([self.ghost.episode_rewards] if self.ghost is not None else [])
+        n = max(len(r) for r in runs)
+        out = [np.arange(n, dtype=np.float64)]
+        for r in runs:
+            col = np.full(n, np.nan)
+            col[: len(r)] = r
+            out.append(col)
+        return tuple(out)
+
     def _update_plots(self) -> None:
-        r = np.asarray(self.stats.episode_rewards, np.float64)
-        if len(r):
-            self._gui["reward_plot"].data = (np.arange(len(r), dtype=np.float64), r)
+        data = self.reward_series()
+        plot = self._gui["reward_plot"]
+        if len(plot.series) == len(data):
+            plot.data = data
         series = self._history.get(self.watched_state())
         if series:
             arr = np.asarray(series, np.float64)
@@ -586,3 +978,26 @@ class ViewerApp:
                 "playing": self.playing,
                 "method": self.method,
             }
+
+
+# uPlot tick increments: whole numbers only (episodes and visits are counted, not measured).
+INTEGER_INCRS = tuple(float(m * 10 ** e) for e in range(7) for m in (1, 2, 5))
+
+
+def _n_states(env) -> int:
+    base = env.unwrapped
+    n = getattr(base, "n_states", None)
+    if n is None:
+        n = getattr(env.observation_space, "n", 1)
+    return int(n)
+
+
+def _place_camera(client, pose: dict) -> None:
+    """Move one page's camera to `pose` (a page that has not reported its camera yet is skipped)."""
+    with contextlib.suppress(Exception):
+        with client.atomic():
+            cam = client.camera
+            cam.up_direction = pose["up"]
+            cam.position = pose["position"]
+            cam.look_at = pose["look_at"]
+            cam.fov = pose["fov"]

@@ -115,3 +115,25 @@ def _clip_to_box(o: np.ndarray, d: np.ndarray, shape: np.ndarray) -> tuple[float
     if t0 > t1 or t1 < 0:
         return None, 0.0, None
     return float(t0), float(t1), axis_in
+
+
+AGENT_TOP = 2.6  # display z of the top of the agent's head (web.scene draws it from the floor's top, 1.0)
+
+
+def agent_hit(origin, direction, cell: tuple[int, int], top: float = AGENT_TOP) -> float | None:
+    """Where the ray enters the agent's body (a box over its cell, floor to head), or None.
+
+    The agent is not a voxel, so `raycast` walks through it; a click on the agent must say so
+    rather than edit whatever lies behind it.
+
+    Returns:
+        The ray parameter at the entry point (comparable to `VoxelHit.distance`), or None.
+    """
+    o = display_to_voxel(origin)
+    d = display_to_voxel(direction)
+    x, y = cell
+    lo = np.array([x + 0.15, y + 0.15, 1.0])
+    t_enter, t_exit, _ = _clip_to_box(o - lo, d, np.array([0.7, 0.7, top - 1.0]))
+    if t_enter is None or t_exit < 0:
+        return None
+    return max(float(t_enter), 0.0)

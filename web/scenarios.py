@@ -19,6 +19,7 @@ import voxelhome
 from seapot.driver import Driver
 from seapot.exceptions import ConfigError
 from seapot.scenario import Scenario, load_scenario, load_scenario_dict
+from seapot.scenario.reader import apply_override
 from web.methods import method_params
 
 SCENARIO_DIR = Path(__file__).resolve().parents[1] / "scenarios"
@@ -81,8 +82,12 @@ def house_scenarios(folder: Path = HOUSES_DIR) -> dict[str, str]:
     return {p.stem: str(p) for p in sorted(folder.glob("*.toml"))} if folder.is_dir() else {}
 
 
-def resolve_scenario(spec: str | None, method: str | None = None, params: dict | None = None) -> ViewerScenario:
+def resolve_scenario(spec: str | None, method: str | None = None, params: dict | None = None,
+                     overrides: list[str] | tuple[str, ...] = ()) -> ViewerScenario:
     """The scenario `spec` names: a house scenario's name, a scenario file, an env id or a house.
+
+    `overrides`: `key.path=value` strings applied to the file before it is checked, as
+    `seapot run --set` applies them (e.g. "agent.n=4").
 
     Raises:
         ConfigError: nothing of that name, naming what would be accepted (a bad file's
@@ -91,15 +96,15 @@ def resolve_scenario(spec: str | None, method: str | None = None, params: dict |
     spec = spec or DEFAULT
     houses = house_scenarios()
     if spec in houses:
-        sc, name = load_scenario(houses[spec]), spec
+        sc, name = load_scenario(houses[spec], overrides), spec
     elif spec.endswith(".toml") or Path(spec).is_file():
         if not Path(spec).is_file():
             raise ConfigError(f"scenario file {spec!r} does not exist")
-        sc, name = load_scenario(spec), str(spec)
+        sc, name = load_scenario(spec, overrides), str(spec)
     elif spec in voxelhome.REGISTERED and voxelhome.REGISTERED[spec]:
-        sc, name = _as_scenario(spec, voxelhome.REGISTERED[spec]), spec
+        sc, name = _as_scenario(spec, voxelhome.REGISTERED[spec], overrides), spec
     elif spec in voxelhome.HOUSES:
-        sc, name = _as_scenario(spec, {"house": spec, "task": "pick_and_place"}), spec
+        sc, name = _as_scenario(spec, {"house": spec, "task": "pick_and_place"}, overrides), spec
     else:
         raise ConfigError(
             f"unknown scenario {spec!r}; use a scenario file (.toml), a house scenario "
@@ -110,12 +115,14 @@ def resolve_scenario(spec: str | None, method: str | None = None, params: dict |
     return ViewerScenario(sc, name, method or sc.method, {**base, **dict(sc.params), **(params or {})})
 
 
-def _as_scenario(name: str, kwargs: dict[str, Any]) -> Scenario:
+def _as_scenario(name: str, kwargs: dict[str, Any], overrides=()) -> Scenario:
     """A registered env's house and task as a scenario (the house as built, a random start)."""
     task = kwargs.get("task", "pick_and_place")
     task = {"kind": task} if isinstance(task, str) else dict(task)
-    return load_scenario_dict({"name": name.split("/")[-1], "title": name, "world": {"house": kwargs["house"]},
-                               "task": task}, name)
+    data = {"name": name.split("/")[-1], "title": name, "world": {"house": kwargs["house"]}, "task": task}
+    for assignment in overrides:
+        apply_override(data, assignment)
+    return load_scenario_dict(data, name)
 
 
 def scenario_files(folder: Path = SCENARIO_DIR) -> list[str]:

@@ -19,6 +19,9 @@ Scene paths are stable, for the browser tests and for anyone poking at the page:
 | `/seapot/closure` | the n-step closure's cells (translucent blue) |
 | `/seapot/frontier` | frontier states / local goals (green, brighter = higher potential) |
 | `/seapot/local_policy` | the sub-space policy's arrows while it is in use |
+| `/seapot/closure_outline`, `/seapot/change_beacon` | the closure's outline and a red post at the change, above the walls |
+| `/agent_view` | optional: the egocentric grid the agent observes (translucent white) |
+| `/ghost` | the side-by-side agent (R-MAX without transfer), translucent grey |
 | `/layers/source_policy`, `/layers/value` | optional: source policy arrows, value heat-map |
 
 Optional layers read what an agent carries of its source task: `source_policy` (S,) actions
@@ -61,6 +64,8 @@ LANDMARK_COLOR = (250, 215, 60)
 BODY_COLOR = (0, 160, 170)
 HEAD_COLOR = (205, 150, 110)
 HEADING_COLOR = (255, 240, 60)
+GHOST_COLOR = (150, 150, 160)
+VIEW_COLOR = (255, 255, 255)
 FORWARD = 0  # voxelhome.Actions.FORWARD; turns are 1 (left) and 2 (right)
 
 
@@ -91,11 +96,22 @@ CLOSURE_OPACITY = 0.55
 class LayerToggles:
     """Which optional parts of the scene are drawn."""
 
-    seapot: bool = True
+    subspace: bool = True
+    agent_view: bool = False
     trail: bool = True
     labels: bool = True
     source_policy: bool = False
     value: bool = False
+
+
+LAYER_LABELS = {
+    "subspace": "Sub-space: detected change, closure, frontier",
+    "agent_view": "Agent's view (the egocentric grid it observes)",
+    "trail": "Trail",
+    "labels": "Landmark labels",
+    "source_policy": "Source policy arrows",
+    "value": "Source value heat-map",
+}
 
 
 @dataclass
@@ -132,6 +148,8 @@ class HouseScene:
         self._trail: deque[tuple[int, int]] = deque(maxlen=trail_length)
         self._pose: tuple[int, int, int, int, int] | None = None  # x, y, heading, p, d
         self._pose_dirty = self._trail_dirty = False
+        self._view_dirty = False
+        self._ghost_pose: tuple[int, int, int] | None = None
         self._task_vars: tuple[int, int] | None = None
         self.seapot = SeapotState()
         self.last_mesh_ms = 0.0
@@ -152,9 +170,10 @@ class HouseScene:
             self._unsubscribe = [self._env.world.add_listener(self._on_edit), bus.subscribe(self.on_event)]
             self._trail.clear()
             self._pose = None
+            self._ghost_pose = None
             self._task_vars = None
             self.seapot = SeapotState()
-            for name in ("/seapot", "/layers", "/landmarks", "/item", "/trail", "/agent"):
+            for name in ("/seapot", "/layers", "/landmarks", "/item", "/trail", "/agent", "/agent_view", "/ghost"):
                 self._remove_prefix(name)
         self.rebuild_house()  # outside the scene lock: it takes the world's lock first
         with self._lock:
@@ -234,6 +253,7 @@ class HouseScene:
                 self._trail.append((x, y))
                 self._trail_dirty = True
             self._pose_dirty = True
+            self._view_dirty = True
             if self._task_vars != (p, d):
                 self._task_vars = (p, d)
                 self._draw_optional_layers()
@@ -260,6 +280,57 @@ class HouseScene:
             item.visible = True
         else:
             item.visible = False
+
+    def show_ghost(self, env, state: int | None) -> None:
+        """Draw the side-by-side agent of `env` at `state` (None: no ghost)."""
+        with self._lock:
+            if env is None or state is None:
+                self._remove_prefix("/ghost")
+                self._ghost_pose = None
+                return
+            x, y, heading = env.pose(state)
+            pose = (int(x), int(y), int(heading))
+            if "/ghost" not in self._handles:
+                s = self.server.scene
+                self._handles["/ghost"] = s.add_frame("/ghost", show_axes=False, position=(0.5, -0.5, FLOOR_TOP))
+                body = boxes([(0.0, 0.0, 0.55), (0.0, 0.0, 1.33), (0.23, 0.0, 1.38)],
+                             [(0.4, 0.5, 1.1), (0.42, 0.42, 0.42), (0.02, 0.3, 0.08)],
+                             [GHOST_COLOR, GHOST_COLOR, (60, 60, 70)])
+                self._add_shape("/ghost/body", body, opacity=0.55)
+            if pose != self._ghost_pose:
+                self._ghost_pose = pose
+                (cx, cy), = cell_center([pose[:2]])
+                handle = self._handles["/ghost"]
+                handle.position = (cx, cy, FLOOR_TOP)
+                handle.wxyz = heading_wxyz(pose[2])
+
+    def view_cells(self) -> np.ndarray:
+        """(k, 2) the cells of the agent's egocentric viewpoint grid that lie inside the house.
+
+        As voxelhome's `viewpoint()`: row 0 is the agent's own row, then rows ahead; columns
+        run left to right across the heading.
+        """
+        if self._pose is None:
+            return np.zeros((0, 2), np.int64)
+        x0, y0, h = self._pose[:3]
+        size = int(getattr(self._env, "view_size", 5))
+        half = size // 2
+        fx, fy = HEADING_DX[h], HEADING_DY[h]
+        rx, ry = HEADING_DX[(h + 1) % 4], HEADING_DY[(h + 1) % 4]
+        i, j = np.meshgrid(np.arange(size), np.arange(size) - half, indexing="ij")
+        cells = np.stack([x0 + i * fx + j * rx, y0 + i * fy + j * ry], axis=-1).reshape(-1, 2)
+        world = self._env.world
+        inside = (cells[:, 0] >= 0) & (cells[:, 0] < world.width) & (cells[:, 1] >= 0) & (cells[:, 1] < world.depth)
+        return cells[inside]
+
+    def _push_view(self) -> None:
+        self._remove_prefix("/agent_view")
+        if not self.toggles.agent_view or self._pose is None:
+            return
+        cells = self.view_cells()
+        pts = cell_center(cells)
+        pos = np.concatenate([pts, np.full((len(pts), 1), FLOOR_TOP + 0.02)], axis=1)
+        self._add_shape("/agent_view", boxes(pos, TILE, VIEW_COLOR, shade=False), opacity=0.35, cells=cells)
 
     def _push_trail(self) -> None:
         self._remove_prefix("/trail")
@@ -339,9 +410,10 @@ class HouseScene:
         self._draw_local_policy()
 
     def _draw_change(self) -> None:
+        self._remove_prefix("/seapot/change_beacon")
         self._remove_prefix("/seapot/change")
         ch = self.seapot.change
-        if ch is None or not self.toggles.seapot:
+        if ch is None or not self.toggles.subspace:
             return
         x, y, heading, _ = ch
         (cx, cy), = cell_center([(x, y)])
@@ -351,21 +423,38 @@ class HouseScene:
                            head_width=0.4, head_length=0.3)
         self._add_shape("/seapot/change", merge(tile, beam), position=(cx, cy, FLOOR_TOP + 0.06),
                         double_sided=True, cells=np.array([[x, y]]), headings=np.array([heading]))
+        # A red post from the floor to above the walls, topped by a red tile: seen over any wall.
+        top = self.above_walls()
+        post = boxes([(0.0, 0.0, (FLOOR_TOP + top) / 2), (0.0, 0.0, top + 0.05)],
+                     [(0.16, 0.16, top - FLOOR_TOP), (0.7, 0.7, 0.1)], CHANGE_COLOR, shade=False)
+        self._add_shape("/seapot/change_beacon", post, position=(cx, cy, 0.0), cells=np.array([[x, y]]), top=top)
 
     def _draw_closure(self) -> None:
+        self._remove_prefix("/seapot/closure_outline")
         self._remove_prefix("/seapot/closure")
         cells = self.seapot.closure_cells
-        if not len(cells) or not self.toggles.seapot:
+        if not len(cells) or not self.toggles.subspace:
             return
         pts = cell_center(cells)
         pos = np.concatenate([pts, np.full((len(pts), 1), FLOOR_TOP + 0.03)], axis=1)
         self._add_shape("/seapot/closure", boxes(pos, TILE, CLOSURE_COLOR, shade=False), opacity=CLOSURE_OPACITY,
                         cells=cells)
+        # The same cells outlined above the walls, so the closure shows from any angle.
+        segs = outline_segments(cells, self.above_walls())
+        self._handles["/seapot/closure_outline"] = self.server.scene.add_line_segments(
+            "/seapot/closure_outline", segs, np.broadcast_to(np.array(CLOSURE_COLOR, np.uint8), segs.shape),
+            thickness=0.1)
+        self.drawn["/seapot/closure_outline"] = {"segments": segs}
+
+    def above_walls(self) -> float:
+        """A display height just above the house's tallest block."""
+        solid = np.flatnonzero((self._env.world.voxels != 0).any(axis=(0, 1)))
+        return float(solid.max() + 1 if solid.size else 1) + 0.08
 
     def _draw_frontier(self) -> None:
         self._remove_prefix("/seapot/frontier")
         fr = self.seapot.frontier
-        if not len(fr) or not self.toggles.seapot:
+        if not len(fr) or not self.toggles.subspace:
             return
         pts = cell_center(fr[:, :2]) + 0.28 * heading_vector(fr[:, 2])
         pos = np.concatenate([pts, np.full((len(pts), 1), FLOOR_TOP + 0.25)], axis=1)
@@ -376,7 +465,7 @@ class HouseScene:
     def _draw_local_policy(self) -> None:
         self._remove_prefix("/seapot/local_policy")
         pairs = self.seapot.local_policy
-        if not pairs or not self.seapot.policy_in_use or not self.toggles.seapot:
+        if not pairs or not self.seapot.policy_in_use or not self.toggles.subspace:
             return
         states = np.array([s for s, _ in pairs], np.int64)
         actions = np.array([a for _, a in pairs], np.int64)
@@ -453,7 +542,8 @@ class HouseScene:
                 h = self._handles.get(f"/landmarks/{name}/label")
                 if h is not None:
                     h.visible = self.toggles.labels
-            self._trail_dirty = True
+            self._trail_dirty = self._view_dirty = True
+            self.flush()  # now, not at the next step: a paused run must see the toggle too
 
     # -- flushing --------------------------------------------------------------------------
     def flush(self) -> None:
@@ -468,6 +558,9 @@ class HouseScene:
                 if self._trail_dirty:
                     self._push_trail()
                     self._trail_dirty = False
+                if self._view_dirty:
+                    self._push_view()
+                    self._view_dirty = False
 
     def node_names(self) -> list[str]:
         """The scene paths this scene currently draws."""
@@ -490,6 +583,21 @@ class HouseScene:
                 handle.remove()
             except Exception:  # a node already removed with its parent
                 pass
+
+
+def outline_segments(cells: np.ndarray, z: float) -> np.ndarray:
+    """(k, 2, 3) display-space edges of the union of `cells` (x, y) at height z: each cell side
+    whose neighbour is not in the set."""
+    cells = np.asarray(cells, np.int64).reshape(-1, 2)
+    have = {tuple(c) for c in cells.tolist()}
+    segs = []
+    # (neighbour offset, the side's two corners in voxel coordinates relative to the cell)
+    sides = (((0, -1), (0, 0), (1, 0)), ((0, 1), (0, 1), (1, 1)), ((-1, 0), (0, 0), (0, 1)), ((1, 0), (1, 0), (1, 1)))
+    for x, y in have:
+        for (dx, dy), a, b in sides:
+            if (x + dx, y + dy) not in have:
+                segs.append([(x + a[0], -(y + a[1]), z), (x + b[0], -(y + b[1]), z)])
+    return np.asarray(segs, np.float64).reshape(-1, 2, 3)
 
 
 def source_arrays(agent) -> tuple[np.ndarray | None, np.ndarray | None]:

@@ -1,13 +1,20 @@
-"""`seapot serve`: the live web viewer (watch the agent, change the house from the browser)."""
+"""`seapot serve`: the live web viewer (watch the agent, change the house from the browser).
+
+Settings of the scenario are changed as `seapot run` changes them, with `--set key=value`
+(e.g. `--set agent.n=4 --set agent.active_epsilon=0.05`), checked by the scenario loader; a
+value it refuses is one line and exit status 2.
+"""
 
 from __future__ import annotations
 
 import argparse
 import signal
+import sys
 import time
 
 NAME = "serve"
 HELP = "start the live 3D viewer in the browser (viser) on a scenario"
+SPEED_RANGE = (1, 200)  # web.app.SPEED_RANGE (not imported here: `seapot --help` stays light)
 
 
 def _port(text: str) -> int:
@@ -21,6 +28,26 @@ def _port(text: str) -> int:
     return port
 
 
+def _speed(text: str) -> float:
+    """Agent steps per second, within the viewer's slider range."""
+    lo, hi = SPEED_RANGE
+    try:
+        speed = float(text)
+    except ValueError:
+        speed = float("nan")
+    if not lo <= speed <= hi:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a speed ({lo}..{hi} steps per second)")
+    return speed
+
+
+class _Gone(argparse.Action):
+    """An option `seapot serve` no longer has, with the way to say it now."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        key = {"--n": "agent.n", "--epsilon": "agent.active_epsilon"}[option_string]
+        parser.error(f"{option_string} is gone: use --set {key}={values} (as seapot run does)")
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scenario", nargs="?", default=None,
                         help="a scenario file (.toml), a built-in scenario (household, household-nav, taxi, "
@@ -29,28 +56,39 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="address to listen on (default 127.0.0.1; 0.0.0.0 exposes the viewer to the network)")
     parser.add_argument("--port", type=_port, default=8080, help="port (default 8080; 0 picks a free one)")
     parser.add_argument("--method", default=None, help="the method to start with (default: the scenario's)")
-    parser.add_argument("--n", type=int, default=None, help="closure size n (SEAPoT)")
-    parser.add_argument("--epsilon", type=float, default=None, help="exploration probability epsilon")
-    parser.add_argument("--speed", type=float, default=6.0, help="agent steps per second (default 6)")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a value of the scenario, e.g. --set agent.n=4 --set agent.active_epsilon=0.05 "
+                             "(repeatable; values in TOML syntax; as seapot run)")
+    parser.add_argument("--compare", action="store_true",
+                        help="run R-MAX without transfer beside the agent, as a ghost on the same edits")
+    parser.add_argument("--speed", type=_speed, default=6.0,
+                        help=f"agent steps per second ({SPEED_RANGE[0]}..{SPEED_RANGE[1]}, default 6)")
     parser.add_argument("--paused", action="store_true", help="start paused")
     parser.add_argument("--no-shadows", action="store_true", help="no shadows (faster in software WebGL)")
+    for old in ("--n", "--epsilon"):
+        parser.add_argument(old, action=_Gone, help=argparse.SUPPRESS)
 
 
 def run(args: argparse.Namespace) -> int:
+    from seapot.registry import get_method
     from web.app import ViewerApp
     from web.methods import method_names
     from web.scenarios import resolve_scenario
-    from seapot.registry import get_method
 
-    params = {k: v for k, v in (("n", args.n), ("epsilon", args.epsilon)) if v is not None}
-    scenario = resolve_scenario(args.scenario, method=args.method, params=params)
+    scenario = resolve_scenario(args.scenario, method=args.method, overrides=args.overrides)
     if scenario.method not in method_names():
         get_method(scenario.method)  # the registry's error: names the methods, suggests the closest
-    app = ViewerApp(scenario, shadows=not args.no_shadows, speed=args.speed, playing=not args.paused)
-    url = app.start(args.host, args.port)
+    for w in scenario.file.warnings:
+        print(f"warning: {w}", file=sys.stderr)
+    app = ViewerApp(scenario, shadows=not args.no_shadows, speed=args.speed, playing=not args.paused,
+                    compare=args.compare)
+    url = app.start(args.host, args.port, wait=False)  # the page is up; the agent is prepared behind it
     signal.signal(signal.SIGTERM, _interrupt)  # `kill` stops it as cleanly as Ctrl-C
-    print(f"seapot viewer: {url}  ({scenario.title}; Ctrl-C to stop)", flush=True)
+    where = f"  (listening on all interfaces; on this machine http://127.0.0.1:{app.port})" \
+        if args.host in ("0.0.0.0", "::", "") else ""
+    print(f"seapot viewer: {url}{where}  ({scenario.title}; Ctrl-C to stop)", flush=True)
     try:
+        app.wait_ready()
         while True:
             time.sleep(1.0)
     except KeyboardInterrupt:

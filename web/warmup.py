@@ -1,0 +1,89 @@
+"""Warming the numba kernels before the agent needs them, off the page's path.
+
+numba compiles a kernel on its first call (and caches it on disk for the next process). In a
+fresh checkout that first call comes when the agent first meets a change: the change monitor,
+the sub-space extraction, R-MAX's planner and the target model all compile at once, and the
+agent froze for seconds. `warm_up` runs a throwaway copy of the scenario's run on its own env
+first (the same method, parameters and so the same kernels and argument types), drops an
+obstacle where the agent is about to walk, and steps until a local policy is solved. The viewer
+calls it on its stepping thread before building the real run, while the page already shows the
+house, so the first detection the visitor sees is fast. Each (scenario, method) warms once per
+process.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+import warnings
+
+from seapot.events import EventBus, EventRecorder
+from voxelhome.errors import WorldEditError
+from voxelhome.world import HEADING_DX, HEADING_DY
+
+FORWARD = 0
+_done: set[tuple[str, str]] = set()
+_lock = threading.Lock()
+
+
+def warm_up(scenario, methods, params: dict, max_steps: int = 400) -> dict[str, float]:
+    """Run each method briefly on a copy of `scenario` with one obstacle in its way.
+
+    Args:
+        scenario: a `web.scenarios.ViewerScenario`.
+        methods: method names to warm (each once per process and scenario).
+        params: the method parameters (as the viewer passes them to `ViewerScenario.start`).
+        max_steps: at most this many steps per method.
+
+    Returns:
+        Seconds spent per method warmed now (empty when all were warm already).
+    """
+    spent: dict[str, float] = {}
+    with _lock:
+        for method in methods:
+            key = (scenario.name, method)
+            if key in _done:
+                continue
+            t0 = time.perf_counter()
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                _run(scenario, method, params, max_steps)
+            _done.add(key)
+            spent[method] = time.perf_counter() - t0
+    return spent
+
+
+def _run(scenario, method: str, params: dict, max_steps: int) -> None:
+    bus = EventBus()
+    seen = EventRecorder(("change_detected", "local_policy_solved"))
+    bus.subscribe(seen)
+    env, agent, driver, schedule = scenario.start(method, params, bus)
+    try:
+        base = env.unwrapped
+        world = base.world
+        policy = getattr(agent, "source_policy", None)
+        placed = False
+        driver.reset()
+        for _ in range(max_steps):
+            if not placed and (policy is None or int(policy[driver.state]) == FORWARD):
+                placed = _block_ahead(base, world)
+            schedule.apply_due(driver)
+            driver.step()
+            if seen.of("local_policy_solved") or (policy is None and seen.of("change_detected")):
+                break
+    finally:
+        env.close()
+
+
+def _block_ahead(env, world) -> bool:
+    from web.checks import edit_problem
+
+    x, y, heading = env.pose(env.state)
+    ax, ay = x + HEADING_DX[heading], y + HEADING_DY[heading]
+    if not world.inside(ax, ay) or world.is_blocked(ax, ay) or edit_problem(env, ax, ay) is not None:
+        return False
+    try:
+        world.place(ax, ay, "obstacle")
+    except WorldEditError:
+        return False
+    return True
