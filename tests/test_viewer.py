@@ -470,3 +470,214 @@ def test_scenario_names_resolve_and_unknown_ones_say_what_is_accepted():
     with pytest.raises(ConfigError, match="does not exist"):
         resolve_scenario("missing.toml")
     assert isinstance(resolve_scenario("taxi"), ViewerScenario)
+
+
+# -- the viewer explains itself (issue 15) -----------------------------------------------------
+
+
+def test_event_log_keeps_the_last_20_events_with_episode_and_step_and_skips_per_step_ones():
+    from seapot.events import EpisodeEnded, ExplorationStep
+    from web.readout import LOG_LENGTH, RunReadout
+
+    r = RunReadout(100, where=lambda s: f"state {s}")
+    r(ChangeDetected(2, 7, 42, 0.9, "bocpd"))
+    for t in range(30):
+        r(StepTaken(2, 8 + t, 1, 0, 1, -1.0))
+        r(ExplorationStep(2, 8 + t, 0, 1, 0, 1))
+    assert [(line.episode, line.step) for line in r.log] == [(2, 7)]
+    assert "change detected at state 42" in r.log_markdown() and "| 2 | 7 |" in r.log_markdown()
+    for k in range(25):
+        r(EpisodeEnded(k, 10, -10.0, True))
+    assert len(r.log) == LOG_LENGTH == 20
+    md = r.log_markdown().splitlines()
+    assert md[2].startswith("| 24 | 10 | episode 24 ended")  # newest first
+    assert "change detected" not in r.log_markdown()  # 26 events: the oldest fell off
+
+
+def test_live_numbers_come_from_events():
+    from seapot.events import EpisodeEnded, ExplorationStep
+    from web.readout import RunReadout
+
+    r = RunReadout(8000)
+    assert "no sub-space yet" in r.numbers()
+    r(SubspaceExtracted(0, 5, 0, 3, 3, tuple(range(14)), (20, 21), (20,), (1.0,)))
+    for t in range(6):
+        r(ExplorationStep(0, 6 + t, 0, 3, 0, 4))
+    r(PolicyComposed(0, 12, 0, (3, 4, 5)))
+    r(PolicyComposed(0, 12, 1, (5, 6)))
+    text = r.numbers()
+    assert "**14** of 8,000 states (**0.2%**)" in text
+    assert "**6** this episode, **6** in all" in text
+    assert "source in **4** states" in text  # the union of the composed states
+    r(EpisodeEnded(0, 20, -20.0, True))
+    r(ExplorationStep(1, 1, 0, 3, 0, 4))
+    assert "**1** this episode, **7** in all" in r.numbers()
+
+
+def test_every_mode_is_explained():
+    from web.readout import MODES, explain_mode
+
+    assert set(MODES) == {"source", "local", "explore", "learn"}
+    assert explain_mode("explore").startswith("explore: exploring the sub-space")
+    assert explain_mode("manual") == "manual"
+
+
+def test_the_legend_names_every_colour_the_scene_draws():
+    from web import scene as sc
+    from web.legend import _hex, legend_entries, legend_html
+
+    names = [name for name, _, _ in legend_entries()]
+    for needed in ("agent", "item", "landmark", "obstacle", "detected change", "closure", "frontier / local goals",
+                   "value scale"):
+        assert needed in names
+    html = legend_html()
+    for color in (sc.BODY_COLOR, sc.LANDMARK_COLOR, COLORS[OBSTACLE], sc.CHANGE_COLOR, sc.CLOSURE_COLOR,
+                  sc.FRONTIER_LOW, sc.FRONTIER_HIGH, sc.SOURCE_POLICY_COLOR):
+        assert _hex(color) in html
+
+
+def test_layers_say_what_they_show_and_none_is_called_seapot():
+    from web.scene import LAYER_LABELS, LayerToggles
+
+    assert set(LAYER_LABELS) == set(LayerToggles.__dataclass_fields__)
+    assert "seapot" not in LayerToggles.__dataclass_fields__
+    assert "closure" in LAYER_LABELS["subspace"] and "frontier" in LAYER_LABELS["subspace"]
+
+
+def _seapot_meets_an_obstacle(app, limit=80):
+    """Step until the agent faces a free cell its source policy walks into; block it."""
+    from web.scene import source_arrays
+
+    world = app.env.unwrapped.world
+    policy, _ = source_arrays(app.agent)
+    for _ in range(limit):
+        ahead = app.cell_ahead()
+        if policy[app.driver.state] == 0 and world.inside(*ahead) and not world.is_blocked(*ahead):
+            try:
+                app.place_obstacle(*ahead)
+                return ahead
+            except WorldEditError:
+                pass
+        app.step(1)
+    raise AssertionError("never found a cell to block")
+
+
+def test_pause_on_change_detected_stops_the_run_at_the_detection():
+    with ViewerApp(resolve_scenario("household"), shadows=False, playing=False) as app:
+        app.start(port=0)
+        app._gui["pause_on_change"].value = True  # as the checkbox does (its callback)
+        app.pause_on_change = True
+        _seapot_meets_an_obstacle(app)
+        app.play()
+        taken = app.step(200)
+        assert taken < 200 and not app.playing
+        change = [e for e in app.events if e.kind == "change_detected"][-1]
+        assert app.driver.t == change.step  # stopped right after the step that detected it
+        assert "change detected" in app._gui["log"].content
+
+
+def test_without_pause_on_change_the_run_goes_on():
+    with ViewerApp(resolve_scenario("household"), shadows=False, playing=False) as app:
+        app.start(port=0)
+        _seapot_meets_an_obstacle(app)
+        app.play()
+        assert app.step(60) == 60 and app.playing
+        assert any(e.kind == "change_detected" for e in app.events)
+
+
+def test_method_menu_lists_titles_and_apply_restarts_with_the_method_they_name():
+    with ViewerApp(resolve_scenario("household-nav"), shadows=False, playing=False) as app:
+        app.start(port=0)
+        options = app._gui["method"].options
+        assert "SEAPoT (selective exploration)" in options and "R-MAX, no transfer" in options
+        assert "seapot" not in options and app._gui["method"].value == "SEAPoT (selective exploration)"
+        app._gui["method"].value = "R-MAX, no transfer"
+        app._restart_from_gui(app.scenario, app._method_titles[app._gui["method"].value], {})
+        assert app.method == "rmax"
+        assert "R-MAX, no transfer" in app.status_markdown()
+
+
+# -- rough edges --------------------------------------------------------------------------------
+
+
+def test_reset_clears_the_reward_curve():
+    with ViewerApp(resolve_scenario("household-nav"), shadows=False, playing=False) as app:
+        app.start(port=0)
+        while not app.stats.episode_rewards:
+            app.step(20)
+        app._refresh_gui(force=True)
+        assert len(app._gui["reward_plot"].data[0]) >= 1
+        app.restart()
+        assert [len(a) for a in app._gui["reward_plot"].data] == [0, 0]
+
+
+def test_reward_axis_has_room_for_the_minus_sign_and_episode_ticks_are_whole():
+    from web.app import INTEGER_INCRS
+
+    with ViewerApp(resolve_scenario("household-nav"), shadows=False, playing=False) as app:
+        app.start(port=0)
+        x_axis, y_axis = app._gui["reward_plot"].axes
+        assert all(float(i).is_integer() and i >= 1 for i in x_axis["incrs"]) and x_axis["incrs"] == INTEGER_INCRS
+        assert y_axis["size"] >= 60  # "-1,000" in the axis font needs about 45 px beside the ticks
+        assert app._gui["change_plot"].axes[0]["incrs"] == INTEGER_INCRS
+
+
+def test_unticking_the_trail_while_paused_removes_it_at_once(scene_setup):
+    scene, env, bus = scene_setup
+    a, b = env.encode(8 * 10 + 1, 0, 0, 0), env.encode(7 * 10 + 1, 0, 0, 0)
+    bus.emit(StepTaken(0, 0, a, 0, a, -1.0))
+    bus.emit(StepTaken(0, 1, a, 0, b, -1.0))
+    scene.flush()
+    assert "/trail" in scene.node_names()
+    scene.set_toggles(trail=False)  # no flush, no step: the run is paused
+    assert "/trail" not in scene.node_names()
+    scene.set_toggles(trail=True)
+    assert "/trail" in scene.node_names()
+
+
+def test_obstacles_on_the_items_cell_or_the_goal_tile_are_refused_with_the_reason():
+    with ViewerApp(resolve_scenario("household"), shadows=False, playing=False) as app:
+        app.start(port=0)
+        world = app.env.unwrapped.world
+        kx, ky = world.landmarks["kitchen"]  # the cup lies there
+        with pytest.raises(WorldEditError, match=r"kitchen, where the item lies: an obstacle there makes the task"):
+            app.place_obstacle(kx, ky)
+        sx, sy = world.landmarks["study"]  # where it goes
+        with pytest.raises(WorldEditError, match="is the study"):
+            app.place_obstacle(sx, sy)
+        assert not world.is_blocked(kx, ky) and not world.is_blocked(sx, sy)
+        with pytest.raises(WorldEditError, match="study"):  # the same through a click
+            app.edit_from_ray((sx + 0.5, -sy - 0.5, 30.0), (0.0, 0.0, -1.0))
+
+
+def test_an_obstacle_that_cuts_the_agent_off_from_the_goal_is_refused():
+    with ViewerApp(resolve_scenario("household-nav"), shadows=False, playing=False) as app:
+        app.start(port=0)
+        world = app.env.unwrapped.world
+        x, y, _ = app.agent_pose()
+        assert not (x >= 5 and y <= 3), "the agent starts outside the bedroom's room"
+        app.place_obstacle(4, 2)  # one of the bedroom room's two doorways: the other still leads in
+        with pytest.raises(WorldEditError, match=r"cut the agent off from the bedroom"):
+            app.place_obstacle(7, 4)
+        assert not world.is_blocked(7, 4)
+
+
+def test_a_click_on_the_agent_says_so():
+    with ViewerApp(resolve_scenario("household-nav"), shadows=False, playing=False) as app:
+        app.start(port=0)
+        ax, ay, _ = app.agent_pose()
+        # From high above, straight down through the agent's head onto its own cell.
+        with pytest.raises(WorldEditError, match=rf"that is the agent, at \({ax}, {ay}\)"):
+            app.edit_from_ray((ax + 0.5, -ay - 0.5, 30.0), (0.0, 0.0, -1.0))
+        # A click on the floor beside it still edits.
+        world = app.env.unwrapped.world
+        bx, by = next((ax + dx, ay) for dx in (1, -1) if not world.is_blocked(ax + dx, ay))
+        assert app.edit_from_ray((bx + 0.5, -by - 0.5, 30.0), (0.0, 0.0, -1.0)) == f"placed obstacle at ({bx}, {by})"
+
+
+def test_agent_hit_is_where_the_ray_enters_the_body():
+    from web.raycast import agent_hit
+
+    assert agent_hit((3.5, -6.5, 20.0), (0.0, 0.0, -1.0), (3, 6)) == pytest.approx(20.0 - 2.6)
+    assert agent_hit((4.5, -6.5, 20.0), (0.0, 0.0, -1.0), (3, 6)) is None
+    assert agent_hit((3.5, -6.5, 2.0), (0.0, 0.0, 1.0), (3, 6)) == 0.0  # starts inside

@@ -7,8 +7,8 @@ agent froze for seconds. `warm_up` runs a throwaway copy of the scenario's run o
 first (the same method, parameters and so the same kernels and argument types), drops an
 obstacle where the agent is about to walk, and steps until a local policy is solved. The viewer
 calls it on its stepping thread before building the real run, while the page already shows the
-house, so the first detection the visitor sees is fast. Each (scenario, method) warms once per
-process.
+house, so the first detection the visitor sees is fast. Kernels do not depend on the house, so
+each method warms once per process.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from voxelhome.errors import WorldEditError
 from voxelhome.world import HEADING_DX, HEADING_DY
 
 FORWARD = 0
-_done: set[tuple[str, str]] = set()
+_done: set[str] = set()
 _lock = threading.Lock()
 
 
@@ -31,7 +31,7 @@ def warm_up(scenario, methods, params: dict, max_steps: int = 400) -> dict[str, 
 
     Args:
         scenario: a `web.scenarios.ViewerScenario`.
-        methods: method names to warm (each once per process and scenario).
+        methods: method names to warm (each once per process).
         params: the method parameters (as the viewer passes them to `ViewerScenario.start`).
         max_steps: at most this many steps per method.
 
@@ -41,14 +41,13 @@ def warm_up(scenario, methods, params: dict, max_steps: int = 400) -> dict[str, 
     spent: dict[str, float] = {}
     with _lock:
         for method in methods:
-            key = (scenario.name, method)
-            if key in _done:
+            if method in _done:
                 continue
             t0 = time.perf_counter()
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 _run(scenario, method, params, max_steps)
-            _done.add(key)
+            _done.add(method)
             spent[method] = time.perf_counter() - t0
     return spent
 
@@ -62,6 +61,8 @@ def _run(scenario, method: str, params: dict, max_steps: int) -> None:
         base = env.unwrapped
         world = base.world
         policy = getattr(agent, "source_policy", None)
+        if policy is None:  # no transfer: its kernels compile in its first few plans
+            max_steps = min(max_steps, 40)
         placed = False
         driver.reset()
         for _ in range(max_steps):
