@@ -681,3 +681,162 @@ def test_agent_hit_is_where_the_ray_enters_the_body():
     assert agent_hit((3.5, -6.5, 20.0), (0.0, 0.0, -1.0), (3, 6)) == pytest.approx(20.0 - 2.6)
     assert agent_hit((4.5, -6.5, 20.0), (0.0, 0.0, -1.0), (3, 6)) is None
     assert agent_hit((3.5, -6.5, 2.0), (0.0, 0.0, 1.0), (3, 6)) == 0.0  # starts inside
+
+
+# -- the command line ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("args, says", [
+    (["--set", "agent.n=0"], "agent.n"),
+    (["--set", "agent.active_epsilon=2"], "active_epsilon"),
+    (["--set", "agent.nn=2"], "nn"),
+    (["--set", "nonsense"], "nonsense"),
+    (["--speed", "0"], "'0' is not a speed (1..200 steps per second)"),
+    (["--speed", "500"], "'500' is not a speed (1..200 steps per second)"),
+    (["--n", "9"], "--n is gone: use --set agent.n=9"),
+    (["--epsilon", "0.1"], "--epsilon is gone: use --set agent.active_epsilon=0.1"),
+])
+def test_serve_refuses_a_bad_value_in_one_line_with_exit_2(args, says, capsys):
+    try:
+        code = cli.main(["serve", "--port", "0", "--paused", *args])
+    except SystemExit as exc:  # argparse's usage errors
+        code = exc.code
+    assert code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert "Traceback" not in "\n".join(err) and says in err[-1]
+    assert len([line for line in err if not line.startswith("usage:") and not line.startswith("  ")]) == 1
+
+
+def test_serve_with_set_starts_the_viewer_with_those_settings(monkeypatch, capsys):
+    made = []
+
+    class Stop(Exception):
+        pass
+
+    import web.app
+
+    real_start = web.app.ViewerApp.start
+
+    def start(self, host="127.0.0.1", port=8080, wait=True):
+        made.append(self)
+        return real_start(self, host, port, wait)
+
+    def sleep(_):
+        made[0].wait_ready()
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(web.app.ViewerApp, "start", start)
+    monkeypatch.setattr("time.sleep", sleep)
+    assert cli.main(["serve", "--port", "0", "--paused", "--set", "agent.n=9", "--set", "agent.active_epsilon=0.05"]) == 0
+    app = made[0]
+    assert app.agent.config.n == 9 and app.agent.config.active_epsilon == 0.05
+    assert app._gui["n"].max >= 9 and app._gui["n"].value == 9 and app._gui["active_epsilon"].max == 1.0
+    assert "seapot viewer: http://127.0.0.1:" in capsys.readouterr().out
+
+
+def test_n_slider_covers_n_up_to_n_max_and_beyond_when_asked():
+    from web.app import n_max
+
+    world = voxelhome.get_house("household").build()
+    assert n_max(world) == 22
+    with ViewerApp(resolve_scenario("household", params={"n": 30}), shadows=False, playing=False) as app:
+        app.start(port=0)
+        assert app._gui["n"].max == 30 and app.agent.config.n == 30
+        app.restart(params={"n": 4})
+        assert app._gui["n"].max == 22 and app._gui["n"].value == 4
+
+
+def test_a_port_refused_for_lack_of_permission_is_not_called_taken(monkeypatch):
+    import errno
+
+    def bind(self, address):
+        raise PermissionError(errno.EACCES, "Permission denied")
+
+    monkeypatch.setattr(socket.socket, "bind", bind)
+    with pytest.raises(PortInUseError) as exc:
+        check_port_free("127.0.0.1", 80)
+    assert "needs privileges" in str(exc.value) and "taken" not in str(exc.value)
+
+
+def test_host_0000_gives_this_machines_address_and_the_page_answers_there():
+    import urllib.request
+
+    from web.app import page_address, public_address
+
+    ip = public_address()
+    assert page_address("0.0.0.0", 8080) == f"http://{ip}:8080"
+    assert page_address("127.0.0.1", 8080) == "http://127.0.0.1:8080"
+    with ViewerApp(resolve_scenario("taxi"), shadows=False, playing=False) as app:
+        url = app.start(host="0.0.0.0", port=0)
+        assert url == f"http://{ip}:{app.port}" and not url.startswith("http://0.0.0.0")
+        with urllib.request.urlopen(url, timeout=10) as reply:
+            assert reply.status == 200
+
+
+# -- start-up: the page before the agent, numba kernels warmed before the first step ---------------
+
+
+def test_the_page_shows_the_house_while_the_agent_is_still_being_built():
+    import threading
+
+    release = threading.Event()
+
+    def slow_factory(env, method, params):
+        release.wait(20)
+        return _ProbeAgent()
+
+    app = ViewerApp(resolve_scenario("household-nav", method="probe"), agent_factory=slow_factory, shadows=False,
+                    playing=False)
+    try:
+        app.start(port=0, wait=False)
+        assert not app.ready.is_set()
+        assert "/house/mesh" in app.scene.node_names()
+        assert "Preparing the agent" in app._gui["status"].content
+        assert app.step(3) == 0  # nothing to step yet
+        release.set()
+        app.wait_ready()
+        assert app.agent is not None and app.step(3) == 3
+    finally:
+        release.set()
+        app.close()
+
+
+def _kernels():
+    import sys
+
+    import numba.core.registry
+
+    out = {}
+    for name, module in list(sys.modules.items()):
+        if name.startswith("seapot"):
+            for attr, value in vars(module).items():
+                if isinstance(value, numba.core.registry.CPUDispatcher):
+                    out[f"{name}.{attr}"] = value
+    return out
+
+
+def test_after_the_warm_up_the_first_detection_compiles_no_kernel():
+    import web.warmup
+
+    web.warmup._done.discard("seapot")
+    with ViewerApp(resolve_scenario("household"), shadows=False, playing=False) as app:
+        app.start(port=0)
+        assert "seapot" in app.warmup_report  # warmed now, before the run was built
+        before = {k: len(d.signatures) for k, d in _kernels().items()}
+        _seapot_meets_an_obstacle(app)
+        for _ in range(80):
+            app.step(1)
+            if any(e.kind == "local_policy_solved" for e in app.events):
+                break
+        kinds = [e.kind for e in app.events]
+        assert "change_detected" in kinds and "subspace_extracted" in kinds and "local_policy_solved" in kinds
+        after = {k: len(d.signatures) for k, d in _kernels().items()}
+        assert {k: v for k, v in after.items() if v != before.get(k, 0)} == {}
+
+
+def test_warm_up_runs_each_method_once_per_process():
+    from web.warmup import warm_up
+
+    scenario = resolve_scenario("household-nav")
+    warm_up(scenario, ["seapot"], scenario.params)
+    assert warm_up(scenario, ["seapot"], scenario.params) == {}

@@ -353,15 +353,16 @@ class ViewerApp:
         Raises:
             ConfigError: from the factory, for an unknown method or bad parameters.
         """
+        scenario = scenario or self.scenario
+        method = method or self.method
+        params = {**self.params, **(params or {})}
+        compare = self.compare if compare is None else compare
+        # Built before taking the run lock: the page and the current run stay live meanwhile.
+        bus = EventBus()
+        env, agent, driver, schedule = scenario.start(method, params, bus, self.agent_factory)
+        ghost = self._make_ghost(scenario, params) if compare else None
         with self.run_lock:
-            scenario = scenario or self.scenario
-            method = method or self.method
-            params = {**self.params, **(params or {})}
-            compare = self.compare if compare is None else compare
             reframe = self.driver is None or scenario is not self.scenario
-            bus = EventBus()
-            env, agent, driver, schedule = scenario.start(method, params, bus, self.agent_factory)
-            ghost = self._make_ghost(scenario, params) if compare else None
             if self.env is not None:
                 self.env.close()
             if self.ghost is not None:
