@@ -696,7 +696,11 @@ def test_agent_hit_is_where_the_ray_enters_the_body():
     (["--n", "9"], "--n is gone: use --set agent.n=9"),
     (["--epsilon", "0.1"], "--epsilon is gone: use --set agent.active_epsilon=0.1"),
 ])
-def test_serve_refuses_a_bad_value_in_one_line_with_exit_2(args, says, capsys):
+def test_serve_refuses_a_bad_value_in_one_line_with_exit_2(args, says, capsys, monkeypatch):
+    def stop(_):  # a viewer that started anyway stops at once (and the test fails on the exit code)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr("time.sleep", stop)
     try:
         code = cli.main(["serve", "--port", "0", "--paused", *args])
     except SystemExit as exc:  # argparse's usage errors
