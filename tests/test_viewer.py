@@ -844,3 +844,74 @@ def test_warm_up_runs_each_method_once_per_process():
     scenario = resolve_scenario("household-nav")
     warm_up(scenario, ["seapot"], scenario.params)
     assert warm_up(scenario, ["seapot"], scenario.params) == {}
+
+
+# -- side by side, the agent's view, keyboard control ---------------------------------------------
+
+
+def test_side_by_side_runs_rmax_as_a_ghost_on_the_same_edits_with_both_reward_curves():
+    with ViewerApp(resolve_scenario("household-nav"), shadows=False, playing=False, compare=True) as app:
+        app.start(port=0)
+        ghost = app.ghost
+        assert ghost.method == "rmax" and type(ghost.agent).__name__ != type(app.agent).__name__
+        assert "/ghost" in app.scene.node_names() and "/ghost/body" in app.scene.node_names()
+        gx, gy, _ = ghost.env.unwrapped.pose(ghost.driver.state)
+        cell = next((x, y) for x, y in [(6, 6), (6, 7), (5, 6)] if (x, y) != (gx, gy))
+        app.place_obstacle(*cell)
+        app.step(1)
+        assert ghost.env.unwrapped.world.is_blocked(*cell)  # the ghost's world got the edit
+        assert ghost.driver.t == app.driver.t or ghost.driver.episode != app.driver.episode  # lockstep
+        app.remove_block(*cell)
+        app.step(1)
+        assert not ghost.env.unwrapped.world.is_blocked(*cell)
+        while not (app.stats.episode_rewards and ghost.episode_rewards):
+            app.step(50)
+        x, mine, theirs = app.reward_series()
+        assert len(x) == len(mine) == len(theirs) == max(len(app.stats.episode_rewards), len(ghost.episode_rewards))
+        app._refresh_gui(force=True)
+        plot = app._gui["reward_plot"]
+        assert [s["label"] for s in plot.series] == ["episode", "SEAPoT (selective exploration)", "R-MAX, no transfer"]
+        assert len(plot.data) == 3
+        app.restart(compare=False)
+        assert app.ghost is None and "/ghost" not in app.scene.node_names()
+        assert len(app._gui["reward_plot"].series) == 2
+
+
+def test_the_agents_view_layer_covers_the_cells_of_its_viewpoint_grid():
+    with ViewerApp(resolve_scenario("household-nav"), shadows=False, playing=False) as app:
+        app.start(port=0)
+        env = app.env.unwrapped
+        for _ in range(6):
+            app.step(1)
+            view = env.viewpoint()
+            cells = app.scene.view_cells()
+            size = env.view_size
+            # Every cell drawn shows what the viewpoint says is there; cells outside the house are walls there.
+            assert len(cells) <= size * size
+            x0, y0, h = app.agent_pose()
+            from voxelhome.world import HEADING_DX, HEADING_DY
+            for i in range(size):
+                for j in range(size):
+                    x = x0 + i * HEADING_DX[h] + (j - size // 2) * HEADING_DX[(h + 1) % 4]
+                    y = y0 + i * HEADING_DY[h] + (j - size // 2) * HEADING_DY[(h + 1) % 4]
+                    inside = env.world.inside(x, y)
+                    assert inside == any((cells == (x, y)).all(axis=1))
+                    if inside and (x, y) != env.item_cell():
+                        assert view[i, j] == env.world.body_block(x, y)
+        assert "/agent_view" not in app.scene.node_names()
+        app.scene.set_toggles(agent_view=True)
+        assert "/agent_view" in app.scene.node_names()
+        assert len(app.scene.drawn["/agent_view"]["cells"]) == len(app.scene.view_cells())
+
+
+def test_keyboard_control_takes_the_persons_action_and_the_agent_learns_from_it():
+    with ViewerApp(resolve_scenario("household-nav"), shadows=False, playing=True) as app:
+        app.start(port=0)
+        app.pause()
+        seen = []
+        app.bus.subscribe(lambda e: seen.append(e) if e.kind == "step" else None)
+        for what, action in (("left", 1), ("right", 2), ("forward", 0), ("use", 3)):
+            app.manual(what)
+            assert seen[-1].action == action and seen[-1].mode == "manual"
+        assert not app.playing and app.snapshot()["total_steps"] == 4
+        assert app.driver.agent is app.agent  # steering is only for the step
