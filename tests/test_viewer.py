@@ -868,6 +868,9 @@ def test_side_by_side_runs_rmax_as_a_ghost_on_the_same_edits_with_both_reward_cu
             app.step(50)
         x, mine, theirs = app.reward_series()
         assert len(x) == len(mine) == len(theirs) == max(len(app.stats.episode_rewards), len(ghost.episode_rewards))
+        assert mine[: len(app.stats.episode_rewards)].tolist() == app.stats.episode_rewards
+        assert theirs[: len(ghost.episode_rewards)].tolist() == ghost.episode_rewards
+        assert np.isnan(theirs[len(ghost.episode_rewards):]).all()
         app._refresh_gui(force=True)
         plot = app._gui["reward_plot"]
         assert [s["label"] for s in plot.series] == ["episode", "SEAPoT (selective exploration)", "R-MAX, no transfer"]
