@@ -266,3 +266,155 @@ def test_server_shuts_down_cleanly_with_a_page_open(browser):
     with socket.socket() as s:  # nothing answers there any more
         assert s.connect_ex(("127.0.0.1", port)) != 0
     page.close()
+
+
+# -- issue 15: the viewer explains itself --------------------------------------------------------
+
+CAMERA = """() => {
+  const m = window.__viserMutable, mesh = m.nodeRefFromName['/house/mesh'];
+  if (!mesh) return null;
+  const p = mesh.worldToLocal(m.camera.position.clone());
+  const d = m.camera.getWorldDirection(m.camera.position.clone());
+  const o = mesh.worldToLocal(m.camera.position.clone().add(d));
+  return [p.x, p.y, p.z, o.x - p.x, o.y - p.y, o.z - p.z];
+}"""
+
+
+def camera(page, timeout: float = 20.0):
+    """The page's camera in house coordinates: position and unit view direction."""
+    deadline = time.time() + timeout
+    while (cam := page.evaluate(CAMERA)) is None:
+        assert time.time() < deadline, "no /house/mesh node"
+        page.wait_for_timeout(50)
+    return np.array(cam[:3]), np.array(cam[3:])
+
+
+def wait_camera(page, predicate, what, timeout: float = 20.0):
+    deadline = time.time() + timeout
+    while not predicate(*camera(page)):
+        assert time.time() < deadline, f"the camera never {what}: {camera(page)}"
+        page.wait_for_timeout(200)
+
+
+def test_tabs_method_titles_and_legend_swatches(browser, app):
+    from web.scene import CLOSURE_COLOR
+
+    page = open_page(browser, f"http://127.0.0.1:{app.port}")
+    for tab in ("Run", "Setup", "Plots"):
+        assert page.get_by_role("tab", name=tab).is_visible()
+    # The legend (Run tab) shows the closure's colour as a swatch.
+    swatch = page.locator('[data-legend="closure"]')
+    assert swatch.is_visible()
+    assert swatch.evaluate("e => getComputedStyle(e).backgroundColor") == "rgb({}, {}, {})".format(*CLOSURE_COLOR)
+    page.get_by_role("tab", name="Setup").click()
+    assert page.get_by_text("SEAPoT (selective exploration)").first.is_visible()
+    page.get_by_role("tab", name="Plots").click()
+    page.get_by_text("Reward per episode").first.wait_for(state="visible", timeout=10_000)
+    assert not page.get_by_role("button", name="Step").is_visible()  # the Run tab's controls are hidden
+    page.get_by_role("tab", name="Run").click()
+    page.get_by_role("button", name="Reset (source world, new agent)").click()  # an empty reward plot is fine
+    page.wait_for_timeout(500)
+    assert page.errors == []
+    page.close()
+
+
+def test_the_event_log_shows_the_change_and_pause_on_change_stops_there(browser, app):
+    page = open_page(browser, f"http://127.0.0.1:{app.port}")
+    page.get_by_text("Pause on change detected").click()
+    wait_until(lambda: app.pause_on_change, what="the toggle to reach the server")
+    cell = face_sideways(app)
+    app.place_obstacle(*cell)
+    app.speed = 40
+    page.get_by_role("button", name="Play").click()
+    wait_until(lambda: any(e.kind == "change_detected" for e in app.events), what="a detected change")
+    wait_until(lambda: not app.playing, what="the pause on the change")
+    steps = app.snapshot()["total_steps"]
+    time.sleep(0.5)
+    assert app.snapshot()["total_steps"] == steps  # it stays paused
+    page.get_by_text("change detected at").first.wait_for(state="visible", timeout=10_000)
+    page.get_by_role("button", name="Play").wait_for(timeout=10_000)  # the button says Play again
+    assert page.errors == []
+    page.close()
+
+
+def test_switching_scenario_reframes_every_open_page(browser, app):
+    page = open_page(browser, f"http://127.0.0.1:{app.port}")
+    before, _ = camera(page)
+    assert np.allclose(before, app.camera_pose()["position"], atol=0.5)
+    app.restart(resolve_scenario("minecraft"))
+    want = np.array(app.camera_pose()["position"])
+    assert np.linalg.norm(want - before) > 5
+    wait_camera(page, lambda p, d: np.allclose(p, want, atol=0.5), "framed the new house")
+    assert page.errors == []
+    page.close()
+
+
+def test_top_down_view_and_camera_follow(browser, app):
+    page = open_page(browser, f"http://127.0.0.1:{app.port}")
+    page.get_by_text("Top-down view").click()
+    wait_camera(page, lambda p, d: d[2] < -0.99, "looked straight down")
+    page.get_by_text("Top-down view").click()
+    wait_camera(page, lambda p, d: -0.95 < d[2] < -0.5, "went back to the slanted view")
+    page.get_by_text("Camera follows the agent").click()
+    wait_until(lambda: app.follow, what="follow to reach the server")
+
+    def looks_at_agent(p, d):
+        x, y, _ = app.agent_pose()
+        t = (1.0 - p[2]) / d[2]  # where the view ray meets the agent's height
+        at = p + t * d
+        return abs(at[0] - (x + 0.5)) < 0.3 and abs(at[1] - (-y - 0.5)) < 0.3
+
+    wait_camera(page, looks_at_agent, "looked at the agent")
+    for _ in range(3):
+        app.step(4)
+        wait_camera(page, looks_at_agent, "followed the agent")
+    assert page.errors == []
+    page.close()
+
+
+def test_arrow_keys_and_space_drive_the_agent(browser, app):
+    page = open_page(browser, f"http://127.0.0.1:{app.port}")
+    page.mouse.click(20, VIEWPORT["height"] - 20)  # focus the page (an empty corner: no edit)
+    seen = []
+    app.bus.subscribe(lambda e: seen.append(e) if e.kind == "step" else None)
+    for key, action in (("ArrowLeft", 1), ("ArrowRight", 2), ("ArrowUp", 0), ("Space", 3)):
+        n = len(seen)
+        page.keyboard.press(key)
+        wait_until(lambda: len(seen) > n, what=f"{key} to take a step")
+        assert seen[-1].action == action and seen[-1].mode == "manual"
+    assert page.errors == []
+    page.close()
+
+
+def test_the_closure_outline_shows_above_the_walls(browser, app):
+    cell = face_sideways(app)
+    app.place_obstacle(*cell)
+    for _ in range(40):
+        app.step(1)
+        if any(e.kind == "subspace_extracted" for e in app.events):
+            break
+    page = open_page(browser, f"http://127.0.0.1:{app.port}")
+    page.wait_for_function("() => '/seapot/closure_outline' in window.__viserSceneTree.getState()", timeout=20_000)
+    segs = app.scene.drawn["/seapot/closure_outline"]["segments"]
+    world = app.env.unwrapped.world
+    assert segs[:, :, 2].min() > world.height - 0.5  # drawn above the tallest wall
+    img = screenshot(page)
+    mids = [project(page, list(m)) for m in segs.mean(axis=1)]
+    shown = [bool(_blueish(img[int(y) - 2:int(y) + 3, int(x) - 2:int(x) + 3]).any()) for x, y in mids]
+    assert np.mean(shown) > 0.8, f"{sum(shown)} of {len(shown)} outline edges show"
+    assert page.errors == []
+    page.close()
+
+
+def test_side_by_side_ghost_is_drawn(browser):
+    a = ViewerApp(resolve_scenario("household-nav"), shadows=False, playing=False, compare=True)
+    a.start(port=0)
+    try:
+        page = open_page(browser, f"http://127.0.0.1:{a.port}")
+        page.wait_for_function("() => '/ghost/body' in window.__viserSceneTree.getState()", timeout=20_000)
+        page.get_by_role("tab", name="Plots").click()
+        page.get_by_text("R-MAX, no transfer").first.wait_for(state="visible", timeout=10_000)
+        assert page.errors == []
+        page.close()
+    finally:
+        a.close()
