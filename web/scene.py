@@ -330,7 +330,10 @@ class HouseScene:
         cells = self.view_cells()
         pts = cell_center(cells)
         pos = np.concatenate([pts, np.full((len(pts), 1), FLOOR_TOP + 0.02)], axis=1)
-        self._add_shape("/agent_view", boxes(pos, TILE, VIEW_COLOR, shade=False), opacity=0.35, cells=cells)
+        self._add_shape("/agent_view", boxes(pos, TILE, VIEW_COLOR, shade=False), opacity=0.45, cells=cells)
+        segs = outline_segments(cells, FLOOR_TOP + 0.1)  # and its border, MiniGrid-style
+        self._handles["/agent_view/border"] = self.server.scene.add_line_segments(
+            "/agent_view/border", segs, np.broadcast_to(np.array(VIEW_COLOR, np.uint8), segs.shape), thickness=0.08)
 
     def _push_trail(self) -> None:
         self._remove_prefix("/trail")
