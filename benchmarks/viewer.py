@@ -27,7 +27,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import voxelhome  # noqa: E402
-from web.glb import encode_glb  # noqa: E402
+from web.glb import colored_mesh, unlit_glb  # noqa: E402
 from web.mesh import build_mesh, to_glb  # noqa: E402
 
 CHROMIUM = "/usr/bin/chromium"
@@ -55,7 +55,7 @@ def boxes_baseline(voxels: np.ndarray) -> bytes:
         parts.append(b)
     mesh = trimesh.util.concatenate(parts)
     colors = np.full((len(mesh.vertices), 3), 128, np.uint8)
-    return encode_glb(mesh.vertices, mesh.faces, colors)
+    return unlit_glb(colored_mesh(mesh.vertices, mesh.faces, colors))
 
 
 def bench_mesh(repeats: int) -> None:

@@ -918,3 +918,34 @@ def test_keyboard_control_takes_the_persons_action_and_the_agent_learns_from_it(
             assert seen[-1].action == action and seen[-1].mode == "manual"
         assert not app.playing and app.snapshot()["total_steps"] == 4
         assert app.driver.agent is app.agent  # steering is only for the step
+
+
+def _gltf_json(glb: bytes) -> dict:
+    n = struct.unpack("<I", glb[12:16])[0]
+    return json.loads(glb[20 : 20 + n])
+
+
+def test_glb_is_trimeshs_export_with_every_primitive_on_one_unlit_material():
+    from web.shapes import boxes
+
+    doc = _gltf_json(vmesh.to_glb(vmesh.build_mesh(voxelhome.get_house("household").build().voxels)))
+    assert "trimesh" in doc["asset"].get("generator", "")
+    assert doc["extensionsUsed"] == ["KHR_materials_unlit"]
+    assert len(doc["materials"]) == 1 and "alphaMode" not in doc["materials"][0]
+    prims = [p for m in doc["meshes"] for p in m["primitives"]]
+    assert prims and all(p["material"] == 0 for p in prims)
+    assert set(prims[0]["attributes"]) == {"POSITION", "COLOR_0"}  # no normals: unlit never reads them
+    shape = boxes([(0, 0, 0)], (1, 1, 1), (200, 30, 30))
+    see_through = _gltf_json(shape.glb(opacity=0.5, double_sided=True))["materials"][0]
+    assert see_through["alphaMode"] == "BLEND" and see_through["doubleSided"] is True
+    assert see_through["pbrMetallicRoughness"]["baseColorFactor"][3] == 0.5
+
+
+def test_vertex_colours_are_the_tone_mapping_inverse_of_the_srgb_colours_asked_for():
+    from web.glb import aces, colored_mesh, srgb_to_linear
+
+    colors = np.array([[162, 130, 78], [60, 180, 110], [230, 25, 25]], np.uint8)  # within reach of the tone map
+    tm = colored_mesh(np.eye(3), [[0, 1, 2]], colors)
+    stored = tm.visual.vertex_colors[:, :3].astype(float) / 255.0
+    shown = aces(stored) * 255.0  # what the page's tone mapping makes of them (linear)
+    assert np.abs(shown - srgb_to_linear(colors)).max() < 3.0

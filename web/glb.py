@@ -7,64 +7,46 @@ only the default lights they come out black), the environment map washes colours
 software WebGL it stalls the page for seconds while it is prefiltered; unlit meshes avoid all
 three, render fastest, and show exactly the colours asked for, which the browser tests check.
 
-The files are written directly rather than through trimesh, whose export has no way to say
-"unlit" and whose default glTF material is fully metallic. Colours go in as sRGB and are
-converted to linear, as glTF's COLOR_0 is, then through the inverse of the page's tone mapping
-(`undo_aces`), so that the page shows the sRGB colours given.
+The meshes are `trimesh.Trimesh` objects with per-vertex colours, exported by trimesh's
+`export_glb`; its `tree_postprocessor` hook swaps in the one unlit material (trimesh's own
+default would be fully metallic) and points every primitive at it. Colours go in as sRGB and
+are converted to linear, as glTF's COLOR_0 is, then through the inverse of the page's tone
+mapping (`undo_aces`), so that the page shows the sRGB colours given.
 """
 
 from __future__ import annotations
 
-import json
-import struct
-
 import numpy as np
+import trimesh
+from trimesh.exchange.gltf import export_glb
 
 
-def encode_glb(
-    vertices: np.ndarray,
-    faces: np.ndarray,
-    colors: np.ndarray,
-    normals: np.ndarray | None = None,
-    opacity: float | None = None,
-    double_sided: bool = False,
-) -> bytes:
-    """One unlit mesh as GLB bytes.
+def colored_mesh(vertices: np.ndarray, faces: np.ndarray, colors: np.ndarray) -> trimesh.Trimesh:
+    """A trimesh of triangles with per-vertex sRGB colours, converted for the page (see above).
+
+    No normals: an unlit material never reads them (and they would be a third of the bytes).
 
     Args:
         vertices: (V, 3) positions.
         faces: (F, 3) vertex indices, counter-clockwise seen from the front.
         colors: (V, 3) uint8 sRGB per-vertex colours.
-        normals: (V, 3) normals, or None.
+    """
+    rgba = np.empty((len(vertices), 4), np.uint8)
+    rgba[:, :3] = np.round(undo_aces(srgb_to_linear(np.asarray(colors).reshape(-1, 3)) / 255.0) * 255.0)
+    rgba[:, 3] = 255
+    return trimesh.Trimesh(vertices=np.asarray(vertices, np.float32).reshape(-1, 3),
+                           faces=np.asarray(faces, np.int64).reshape(-1, 3), vertex_colors=rgba,
+                           process=False, validate=False)
+
+
+def unlit_glb(mesh: trimesh.Trimesh, opacity: float | None = None, double_sided: bool = False) -> bytes:
+    """`mesh` as GLB bytes with one unlit material.
+
+    Args:
+        mesh: from `colored_mesh`.
         opacity: None for opaque, else alpha-blended with this opacity.
         double_sided: draw back faces too.
     """
-    positions = np.ascontiguousarray(vertices, np.float32).reshape(-1, 3)
-    n_vert = len(positions)
-    rgba = np.empty((n_vert, 4), np.uint8)
-    rgba[:, :3] = np.round(undo_aces(srgb_to_linear(np.asarray(colors).reshape(-1, 3)) / 255.0) * 255.0)
-    rgba[:, 3] = 255
-    indices = np.ascontiguousarray(faces, np.uint32).reshape(-1)
-    arrays = [(indices.tobytes(), 34963), (positions.tobytes(), 34962)]
-    attributes = {"POSITION": 1}
-    accessors = [
-        {"bufferView": 0, "componentType": 5125, "count": int(indices.size), "type": "SCALAR"},
-        {"bufferView": 1, "componentType": 5126, "count": n_vert, "type": "VEC3",
-         "min": positions.min(axis=0).tolist() if n_vert else [0.0] * 3,
-         "max": positions.max(axis=0).tolist() if n_vert else [0.0] * 3},
-    ]
-    if normals is not None:
-        arrays.append((np.ascontiguousarray(normals, np.float32).tobytes(), 34962))
-        attributes["NORMAL"] = len(accessors)
-        accessors.append({"bufferView": len(accessors), "componentType": 5126, "count": n_vert, "type": "VEC3"})
-    arrays.append((rgba.tobytes(), 34962))
-    attributes["COLOR_0"] = len(accessors)
-    accessors.append({"bufferView": len(accessors), "componentType": 5121, "normalized": True, "count": n_vert,
-                      "type": "VEC4"})
-    views, offset = [], 0
-    for data, target in arrays:
-        views.append({"buffer": 0, "byteOffset": offset, "byteLength": len(data), "target": target})
-        offset += len(data)  # every array's length is a multiple of 4
     material = {
         "pbrMetallicRoughness": {"baseColorFactor": [1.0, 1.0, 1.0, 1.0 if opacity is None else float(opacity)],
                                  "metallicFactor": 0.0, "roughnessFactor": 1.0},
@@ -74,27 +56,15 @@ def encode_glb(
         material["alphaMode"] = "BLEND"
     if double_sided:
         material["doubleSided"] = True
-    gltf = {
-        "asset": {"version": "2.0", "generator": "seapot web.glb"},
-        "scene": 0,
-        "scenes": [{"nodes": [0]}],
-        "nodes": [{"mesh": 0}],
-        "extensionsUsed": ["KHR_materials_unlit"],
-        "materials": [material],
-        "meshes": [{"primitives": [{"attributes": attributes, "indices": 0, "material": 0, "mode": 4}]}],
-        "buffers": [{"byteLength": offset}],
-        "bufferViews": views,
-        "accessors": accessors,
-    }
-    js = json.dumps(gltf, separators=(",", ":")).encode()
-    js += b" " * (-len(js) % 4)
-    binary = b"".join(data for data, _ in arrays)
-    total = 12 + 8 + len(js) + 8 + len(binary)
-    return b"".join([
-        struct.pack("<4sII", b"glTF", 2, total),
-        struct.pack("<I4s", len(js), b"JSON"), js,
-        struct.pack("<I4s", len(binary), b"BIN\0"), binary,
-    ])
+
+    def unlit(tree: dict) -> None:
+        tree["materials"] = [material]
+        tree["extensionsUsed"] = sorted(set(tree.get("extensionsUsed", [])) | {"KHR_materials_unlit"})
+        for m in tree.get("meshes", []):
+            for primitive in m["primitives"]:
+                primitive["material"] = 0
+
+    return export_glb(trimesh.Scene(mesh), include_normals=False, tree_postprocessor=unlit)
 
 
 def srgb_to_linear(rgb: np.ndarray) -> np.ndarray:

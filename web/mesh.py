@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from voxelhome.blocks import AIR, COLORS
-from web.glb import encode_glb
+from web.glb import colored_mesh, unlit_glb
 
 # The six face directions in display space: normal, and the two edge vectors u, v of the quad
 # with u x v = normal, so the corners 0, u, u+v, v run counter-clockwise seen from outside.
@@ -137,7 +137,11 @@ def _hash_noise(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
     return (h & np.uint32(0xFFFF)).astype(np.float32) / 32767.5 - 1.0
 
 
+def to_trimesh(mesh: VoxelMesh):
+    """The mesh as a `trimesh.Trimesh` with the page's vertex colours (`web.glb.colored_mesh`)."""
+    return colored_mesh(mesh.vertices, mesh.faces, mesh.colors)
+
+
 def to_glb(mesh: VoxelMesh) -> bytes:
-    """The mesh as an unlit binary glTF with flat normals (see `web.glb`)."""
-    normals = np.repeat(_NORMALS[mesh.face_dirs].astype(np.float32), 4, axis=0)
-    return encode_glb(mesh.vertices, mesh.faces, mesh.colors, normals=normals)
+    """The mesh as an unlit binary glTF, exported by trimesh (see `web.glb`)."""
+    return unlit_glb(to_trimesh(mesh))

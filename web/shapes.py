@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from web.glb import encode_glb
+from web.glb import colored_mesh, unlit_glb
 from web.mesh import _NORMALS, _U, _V, FACE_SHADE
 
 
@@ -25,7 +25,7 @@ class Shape:
     normals: np.ndarray  # (V, 3) float32
 
     def glb(self, opacity: float | None = None, double_sided: bool = False) -> bytes:
-        return encode_glb(self.vertices, self.faces, self.colors, self.normals, opacity, double_sided)
+        return unlit_glb(colored_mesh(self.vertices, self.faces, self.colors), opacity, double_sided)
 
     @property
     def n_triangles(self) -> int:
