@@ -1,4 +1,14 @@
-"""How fast the viewer answers an edit: mesh rebuild time, and click-to-highlight in Chromium.
+"""How fast the viewer starts and answers an edit: start-up on a cold numba cache, the first
+detection's pause, mesh rebuild time, and click-to-highlight in Chromium.
+
+0. Start-up on a cold numba cache (a fresh NUMBA_CACHE_DIR, as in a fresh checkout): a child
+   process starts the viewer as `seapot serve` does; the time from spawning it to (a) the
+   address printed and (b) a headless Chromium page showing the house (ready to click). Then,
+   in the same child, (c) when the agent is ready to step, and (d) the first-detection pause:
+   the longest single agent step from dropping an obstacle in its way to the local policy
+   being solved. Measured with the kernels warmed at start-up (`web.warmup`, what the viewer
+   does) and without (the baseline, as before issue 15), each on its own cold cache.
+   Targets (issue 15): (b) under 5 s, (d) under 0.5 s.
 
 1. Mesh rebuild of the Minecraft-like house (exposed faces, numpy, plus the GLB encoding that
    is sent to the browser), against one trimesh box per solid voxel, measured in the same run.
@@ -10,15 +20,18 @@
    Target (issue 8): (b) under 1 second. (b) needs a method that emits SubspaceExtracted
    (SEAPoT); without one it is reported as skipped.
 
-Run: python benchmarks/viewer.py [--repeats R] [--method seapot] [--speed STEPS_PER_S]
+Run: python benchmarks/viewer.py [--repeats R] [--method seapot] [--speed STEPS_PER_S] [--skip-cold]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import statistics
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -167,12 +180,94 @@ def bench_browser(repeats: int, method: str | None, speed: float) -> None:
                   f"target < 1000 ms: {'met' if med < 1000 else 'MISSED'})")
 
 
+def child_cold_start(warm: bool) -> None:
+    """The child of `bench_cold_start`: start as `seapot serve` does, report on stdout."""
+    from web.app import ViewerApp
+    from web.scenarios import resolve_scenario
+
+    def say(**kw):
+        print(json.dumps(kw), flush=True)
+
+    t0 = time.perf_counter()
+    app = ViewerApp(resolve_scenario("household"), shadows=False, playing=False, warm=warm)
+    url = app.start(port=0, wait=False)
+    say(url=url, address_s=time.perf_counter() - t0)
+    app.wait_ready()
+    say(agent_ready_s=time.perf_counter() - t0)
+    sys.stdin.readline()  # the parent has its page; now the detection
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+    from test_viewer_browser import face_sideways
+
+    cell = face_sideways(app)
+    app.place_obstacle(*cell)
+    worst = 0.0
+    for _ in range(200):
+        t = time.perf_counter()
+        app.step(1)
+        worst = max(worst, time.perf_counter() - t)
+        if any(e.kind == "local_policy_solved" for e in app.events):
+            break
+    say(pause_s=worst, events=[e.kind for e in app.events][:4])
+    app.close()
+
+
+def bench_cold_start() -> None:
+    if not os.path.exists(CHROMIUM):
+        print(f"cold start-up skipped: {CHROMIUM} is missing")
+        return
+    from playwright.sync_api import sync_playwright
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+    from test_viewer_browser import READY
+
+    rows = {}
+    with sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=CHROMIUM, args=FLAGS)
+        for warm in (True, False):
+            with tempfile.TemporaryDirectory(prefix="numba-cold-") as cache:
+                env = {**os.environ, "NUMBA_CACHE_DIR": cache,
+                       "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
+                t0 = time.perf_counter()
+                child = subprocess.Popen([sys.executable, __file__, "--child-cold-start", str(int(warm))], env=env,
+                                         stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+                first = json.loads(child.stdout.readline())
+                address_s = time.perf_counter() - t0
+                page = browser.new_page(viewport={"width": 900, "height": 600})
+                page.goto(first["url"])
+                page.wait_for_function(READY, timeout=60_000)
+                page_s = time.perf_counter() - t0
+                ready = json.loads(child.stdout.readline())
+                agent_s = time.perf_counter() - t0
+                child.stdin.write("go\n")
+                child.stdin.flush()
+                last = json.loads(child.stdout.readline())
+                child.wait(timeout=60)
+                page.close()
+                rows[warm] = (address_s, page_s, agent_s, last["pause_s"])
+        browser.close()
+    print("start-up on a cold numba cache (household; seconds from spawning the viewer's process):")
+    print(f"  {'':28s}{'address':>9s}{'page ready':>12s}{'agent ready':>13s}{'first-detection pause':>23s}")
+    for warm, label in ((True, "kernels warmed at start-up"), (False, "baseline: no warm-up")):
+        # (before issue 15 the page also waited for the agent: its "page ready" was "agent ready")
+        a, p, r, d = rows[warm]
+        print(f"  {label:28s}{a:9.2f}{p:12.2f}{r:13.2f}{d:23.2f}")
+    a, p, r, d = rows[True]
+    print(f"  targets: page ready < 5 s: {'met' if p < 5 else 'MISSED'}; first-detection pause < 0.5 s: "
+          f"{'met' if d < 0.5 else 'MISSED'} (baseline pause {rows[False][3]:.2f} s, ratio {rows[False][3] / d:.0f}x)")
+
+
 def main() -> None:
+    if len(sys.argv) == 3 and sys.argv[1] == "--child-cold-start":
+        child_cold_start(bool(int(sys.argv[2])))
+        return
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3, help="browser runs (mesh timings use 20x this)")
     parser.add_argument("--method", default=None, help="the SEAPoT method's name (default: the first seapot*)")
     parser.add_argument("--speed", type=float, default=30.0, help="agent steps per second after the click")
+    parser.add_argument("--skip-cold", action="store_true", help="skip the cold-cache start-up timings")
     args = parser.parse_args()
+    if not args.skip_cold:
+        bench_cold_start()
     bench_mesh(20 * args.repeats)
     bench_browser(args.repeats, args.method, args.speed)
 
