@@ -797,6 +797,8 @@ def test_the_page_shows_the_house_while_the_agent_is_still_being_built():
         assert "/house/mesh" in app.scene.node_names()
         assert "Preparing the agent" in app._gui["status"].content
         assert app.step(3) == 0  # nothing to step yet
+        with pytest.raises(WorldEditError, match="still being prepared"):  # nor to edit: it would be lost
+            app.edit_from_ray((6.5, -6.5, 30.0), (0.0, 0.0, -1.0))
         release.set()
         app.wait_ready()
         assert app.agent is not None and app.step(3) == 3

@@ -582,9 +582,11 @@ class ViewerApp:
                 would make the task impossible (on a task landmark, or cutting one off).
         """
         with self.run_lock:
+            if self.driver is None:
+                raise WorldEditError("the agent is still being prepared; edit the house in a moment")
             world = self.env.unwrapped.world
             with world.lock:
-                if self.driver is not None and world.inside(x, y) and not world.is_blocked(x, y):
+                if world.inside(x, y) and not world.is_blocked(x, y):
                     problem = edit_problem(self.env, x, y, block)
                     if problem is not None:
                         raise WorldEditError(problem)
@@ -622,14 +624,15 @@ class ViewerApp:
             WorldEditError: the click cannot be turned into an edit (and why).
         """
         with self.run_lock:
+            if self.driver is None:
+                raise WorldEditError("the agent is still being prepared; edit the house in a moment")
             world = self.env.unwrapped.world
             with world.lock:
                 hit = raycast(world.voxels, origin, direction)
-                if self.driver is not None:
-                    ax, ay, _ = self.agent_pose()
-                    t_agent = agent_hit(origin, direction, (ax, ay))
-                    if t_agent is not None and (hit is None or t_agent < hit.distance):
-                        raise WorldEditError(f"that is the agent, at ({ax}, {ay}); click a floor cell beside it")
+                ax, ay, _ = self.agent_pose()
+                t_agent = agent_hit(origin, direction, (ax, ay))
+                if t_agent is not None and (hit is None or t_agent < hit.distance):
+                    raise WorldEditError(f"that is the agent, at ({ax}, {ay}); click a floor cell beside it")
                 if hit is None:
                     raise WorldEditError("the click hit nothing in the house")
                 if remove:
@@ -755,6 +758,7 @@ class ViewerApp:
                 title="Reward per episode", scales={"x": {"time": False}}, aspect=1.6,
                 # Integer ticks for episodes; room for "-1,000" on the reward axis.
                 axes=({"incrs": INTEGER_INCRS, "label": "episode"}, {"size": 64, "label": "reward"}),
+                padding=(14, 12, 0, 0),  # the top tick's label is not cut off
                 order=old.order if old is not None else None)
         if old is not None:
             old.remove()
