@@ -731,8 +731,10 @@ def test_serve_with_set_starts_the_viewer_with_those_settings(monkeypatch, capsy
 
     monkeypatch.setattr(web.app.ViewerApp, "start", start)
     monkeypatch.setattr("time.sleep", sleep)
-    assert cli.main(["serve", "--port", "0", "--paused", "--set", "agent.n=9", "--set", "agent.active_epsilon=0.05"]) == 0
+    assert cli.main(["serve", "--port", "0", "--paused", "--compare", "--set", "agent.n=9",
+                     "--set", "agent.active_epsilon=0.05"]) == 0
     app = made[0]
+    assert app.ghost is not None and app.ghost.method == "rmax"
     assert app.agent.config.n == 9 and app.agent.config.active_epsilon == 0.05
     assert app._gui["n"].max >= 9 and app._gui["n"].value == 9 and app._gui["active_epsilon"].max == 1.0
     assert "seapot viewer: http://127.0.0.1:" in capsys.readouterr().out
@@ -838,6 +840,16 @@ def test_after_the_warm_up_the_first_detection_compiles_no_kernel():
         assert "change_detected" in kinds and "subspace_extracted" in kinds and "local_policy_solved" in kinds
         after = {k: len(d.signatures) for k, d in _kernels().items()}
         assert {k: v for k, v in after.items() if v != before.get(k, 0)} == {}
+
+
+def test_switching_to_a_method_warms_its_kernels_before_its_run_starts():
+    import web.warmup
+
+    web.warmup._done.discard("dyna-q")
+    with ViewerApp(resolve_scenario("household-nav"), shadows=False, playing=False) as app:
+        app.start(port=0)
+        app.restart(method="dyna-q")
+        assert "dyna-q" in web.warmup._done and app.method == "dyna-q"
 
 
 def test_warm_up_runs_each_method_once_per_process():

@@ -358,6 +358,8 @@ class ViewerApp:
         params = {**self.params, **(params or {})}
         compare = self.compare if compare is None else compare
         # Built before taking the run lock: the page and the current run stay live meanwhile.
+        if self.warm and self.agent_factory is None:  # a method's first run compiles its kernels here
+            warm_up(scenario, [method] + ([COMPARE_METHOD] if compare else []), params)
         bus = EventBus()
         env, agent, driver, schedule = scenario.start(method, params, bus, self.agent_factory)
         ghost = self._make_ghost(scenario, params) if compare else None
@@ -914,7 +916,9 @@ class ViewerApp:
             self._gui["status"].content = self.status_markdown()
             if self.driver is None:
                 return
-            self._gui["log"].content = self.readout.log_markdown()
+            log = self.readout.log_markdown()
+            if log != self._gui["log"].content:  # most refreshes bring no new event
+                self._gui["log"].content = log
             self._follow_agent()
             if self._plots_dirty:
                 self._plots_dirty = False
