@@ -307,11 +307,8 @@ class ViewerApp:
 
     def _prepare_and_loop(self) -> None:
         try:
-            if self.warm and self.agent_factory is None:
-                methods = [self.method] + ([COMPARE_METHOD] if self.compare else [])
-                self.warmup_report = warm_up(self.scenario, methods, self.params)
             if not self._stop.is_set():
-                self.restart()
+                self.restart()  # warms the kernels first (web.warmup)
         except BaseException as exc:  # shown on the page; start(wait=True) raises it
             self._start_error = exc
             self.stats.last_event = f"cannot start the run: {exc}"
@@ -359,7 +356,9 @@ class ViewerApp:
         compare = self.compare if compare is None else compare
         # Built before taking the run lock: the page and the current run stay live meanwhile.
         if self.warm and self.agent_factory is None:  # a method's first run compiles its kernels here
-            warm_up(scenario, [method] + ([COMPARE_METHOD] if compare else []), params)
+            spent = warm_up(scenario, [method] + ([COMPARE_METHOD] if compare else []), params)
+            if spent:
+                self.warmup_report = spent
         bus = EventBus()
         env, agent, driver, schedule = scenario.start(method, params, bus, self.agent_factory)
         ghost = self._make_ghost(scenario, params) if compare else None
