@@ -963,3 +963,14 @@ def test_vertex_colours_are_the_tone_mapping_inverse_of_the_srgb_colours_asked_f
     stored = tm.visual.vertex_colors[:, :3].astype(float) / 255.0
     shown = aces(stored) * 255.0  # what the page's tone mapping makes of them (linear)
     assert np.abs(shown - srgb_to_linear(colors)).max() < 3.0
+
+
+def test_a_failing_warm_up_leaves_the_error_to_the_real_run():
+    from web.warmup import warm_up
+
+    scenario = resolve_scenario("household-nav")
+    assert warm_up(scenario, ["no-such-method"], scenario.params) == {}
+    with ViewerApp(scenario, shadows=False, playing=False) as app:
+        app.start(port=0)
+        with pytest.raises(ConfigError, match="unknown method 'no-such-method'"):
+            app.restart(method="no-such-method")

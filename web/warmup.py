@@ -36,7 +36,8 @@ def warm_up(scenario, methods, params: dict, max_steps: int = 400) -> dict[str, 
         max_steps: at most this many steps per method.
 
     Returns:
-        Seconds spent per method warmed now (empty when all were warm already).
+        Seconds spent per method warmed now (empty when all were warm already). A method whose
+        copy fails to run (an unknown name, bad parameters) is left out; its real run will say why.
     """
     spent: dict[str, float] = {}
     with _lock:
@@ -44,9 +45,12 @@ def warm_up(scenario, methods, params: dict, max_steps: int = 400) -> dict[str, 
             if method in _done:
                 continue
             t0 = time.perf_counter()
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                _run(scenario, method, params, max_steps)
+            try:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    _run(scenario, method, params, max_steps)
+            except Exception:  # never the warm-up's to fail a start: the real run says what is wrong
+                continue
             _done.add(method)
             spent[method] = time.perf_counter() - t0
     return spent
