@@ -691,8 +691,8 @@ def test_agent_hit_is_where_the_ray_enters_the_body():
     (["--set", "agent.active_epsilon=2"], "active_epsilon"),
     (["--set", "agent.nn=2"], "nn"),
     (["--set", "nonsense"], "nonsense"),
-    (["--speed", "0"], "'0' is not a speed (1..200 steps per second)"),
-    (["--speed", "500"], "'500' is not a speed (1..200 steps per second)"),
+    (["--speed", "0"], "--speed 0 is not a speed the viewer runs at (1..200 steps per second)"),
+    (["--speed", "500"], "--speed 500 is not a speed the viewer runs at (1..200 steps per second)"),
     (["--n", "9"], "--n is gone: use --set agent.n=9"),
     (["--epsilon", "0.1"], "--epsilon is gone: use --set agent.active_epsilon=0.1"),
 ])
@@ -707,8 +707,7 @@ def test_serve_refuses_a_bad_value_in_one_line_with_exit_2(args, says, capsys, m
         code = exc.code
     assert code == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert "Traceback" not in "\n".join(err) and says in err[-1]
-    assert len([line for line in err if not line.startswith("usage:") and not line.startswith("  ")]) == 1
+    assert len(err) == 1 and says in err[0] and err[0].startswith("seapot serve: error: ")
 
 
 def test_serve_with_set_starts_the_viewer_with_those_settings(monkeypatch, capsys):

@@ -28,24 +28,26 @@ def _port(text: str) -> int:
     return port
 
 
-def _speed(text: str) -> float:
-    """Agent steps per second, within the viewer's slider range."""
+def check_speed(speed: float) -> float:
+    """Agent steps per second, within the viewer's slider range.
+
+    Raises:
+        ConfigError: outside it (the CLI prints one line).
+    """
+    from seapot.exceptions import ConfigError
+
     lo, hi = SPEED_RANGE
-    try:
-        speed = float(text)
-    except ValueError:
-        speed = float("nan")
     if not lo <= speed <= hi:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a speed ({lo}..{hi} steps per second)")
+        raise ConfigError(f"--speed {speed:g} is not a speed the viewer runs at ({lo}..{hi} steps per second)")
     return speed
 
 
 class _Gone(argparse.Action):
-    """An option `seapot serve` no longer has, with the way to say it now."""
+    """An option `seapot serve` no longer has: `run` says how to say it now, in one line."""
 
     def __call__(self, parser, namespace, values, option_string=None):
         key = {"--n": "agent.n", "--epsilon": "agent.active_epsilon"}[option_string]
-        parser.error(f"{option_string} is gone: use --set {key}={values} (as seapot run does)")
+        namespace.gone = f"{option_string} is gone: use --set {key}={values} (as seapot run does)"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -61,20 +63,25 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "(repeatable; values in TOML syntax; as seapot run)")
     parser.add_argument("--compare", action="store_true",
                         help="run R-MAX without transfer beside the agent, as a ghost on the same edits")
-    parser.add_argument("--speed", type=_speed, default=6.0,
+    parser.add_argument("--speed", type=float, default=6.0,
                         help=f"agent steps per second ({SPEED_RANGE[0]}..{SPEED_RANGE[1]}, default 6)")
     parser.add_argument("--paused", action="store_true", help="start paused")
     parser.add_argument("--no-shadows", action="store_true", help="no shadows (faster in software WebGL)")
     for old in ("--n", "--epsilon"):
         parser.add_argument(old, action=_Gone, help=argparse.SUPPRESS)
+    parser.set_defaults(gone=None)
 
 
 def run(args: argparse.Namespace) -> int:
+    from seapot.exceptions import ConfigError
     from seapot.registry import get_method
     from web.app import ViewerApp
     from web.methods import method_names
     from web.scenarios import resolve_scenario
 
+    if args.gone:
+        raise ConfigError(args.gone)
+    check_speed(args.speed)
     scenario = resolve_scenario(args.scenario, method=args.method, overrides=args.overrides)
     if scenario.method not in method_names():
         get_method(scenario.method)  # the registry's error: names the methods, suggests the closest
