@@ -591,6 +591,9 @@ def test_method_menu_lists_titles_and_apply_restarts_with_the_method_they_name()
         options = app._gui["method"].options
         assert "SEAPoT (selective exploration)" in options and "R-MAX, no transfer" in options
         assert "seapot" not in options and app._gui["method"].value == "SEAPoT (selective exploration)"
+        status = app._gui["status"].content
+        assert "mode **source: following the source policy" in status  # the mode, explained
+        assert "no sub-space yet" in status and "exploration steps" in status  # the live numbers
         app._gui["method"].value = "R-MAX, no transfer"
         app._restart_from_gui(app.scenario, app._method_titles[app._gui["method"].value], {})
         assert app.method == "rmax"
