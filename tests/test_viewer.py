@@ -235,6 +235,12 @@ def test_subspace_event_draws_closure_and_frontier_cells(scene_setup):
     change = scene._handles["/seapot/change"]
     assert np.allclose(np.asarray(change.position)[:2], (6.5, -2.5))
     assert scene.drawn["/seapot/change"]["headings"].tolist() == [0]
+    # Seen over the walls: a red post at the change and the closure's outline, both above the house.
+    top = np.flatnonzero((env.world.voxels != 0).any(axis=(0, 1))).max() + 1
+    assert scene.drawn["/seapot/change_beacon"]["top"] > top
+    assert scene.drawn["/seapot/change_beacon"]["cells"].tolist() == [[6, 2]]
+    outline = scene.drawn["/seapot/closure_outline"]["segments"]
+    assert (outline[:, :, 2] > top).all() and len(outline) == 6  # the two cells' outer edges
 
 
 def test_local_policy_arrows_show_only_while_in_use(scene_setup):
