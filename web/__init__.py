@@ -1,8 +1,11 @@
 """web: the live viser viewer. It draws the world and the agent's events and turns clicks into
 world edits; it never computes RL itself.
 
-`app` (the server, controls, plots, click edits), `scene` (scene nodes from events and edits),
-`mesh` (the house as exposed voxel faces), `glb` / `shapes` (unlit meshes), `raycast` (which
-voxel a click hit), `methods` (agents by method name), `scenarios` (what to run).
-Start it with `seapot serve [SCENARIO]`.
+`app` (the server, controls, plots, click edits, the side-by-side ghost), `scene` (scene nodes
+from events and edits), `readout` (the event log and the live numbers, from events), `legend`
+(what every colour means), `checks` (edits that would break the task), `warmup` (numba kernels
+compiled before the agent needs them), `mesh` (the house as exposed voxel faces), `glb` /
+`shapes` (unlit meshes through trimesh), `raycast` (which voxel, or the agent, a click hit),
+`methods` (agents by method name), `scenarios` (what to run). Start it with `seapot serve
+[SCENARIO]`; see docs/viewer.md.
 """
