@@ -418,3 +418,16 @@ def test_side_by_side_ghost_is_drawn(browser):
         page.close()
     finally:
         a.close()
+
+
+def test_agent_view_layer_from_the_page_and_a_click_on_the_agent_is_refused(browser, app):
+    page = open_page(browser, f"http://127.0.0.1:{app.port}")
+    page.get_by_text("Agent's view").click()
+    page.wait_for_function("() => '/agent_view' in window.__viserSceneTree.getState()", timeout=20_000)
+    x, y, _ = app.agent_pose()
+    revision = app.env.unwrapped.world.revision
+    page.mouse.click(*project(page, [x + 0.5, -y - 0.5, 2.3]))  # the agent's head
+    page.get_by_text("that is the agent").first.wait_for(state="visible", timeout=10_000)
+    assert app.env.unwrapped.world.revision == revision  # nothing was edited
+    assert page.errors == []
+    page.close()
