@@ -17,12 +17,11 @@ from web.mesh import _NORMALS, _U, _V, FACE_SHADE
 
 @dataclass(frozen=True)
 class Shape:
-    """Triangles with per-vertex sRGB colours and normals."""
+    """Triangles with per-vertex sRGB colours (no normals: they are drawn unlit, `web.glb`)."""
 
     vertices: np.ndarray  # (V, 3) float32
     faces: np.ndarray  # (F, 3) uint32
     colors: np.ndarray  # (V, 3) uint8
-    normals: np.ndarray  # (V, 3) float32
 
     def glb(self, opacity: float | None = None, double_sided: bool = False) -> bytes:
         return unlit_glb(colored_mesh(self.vertices, self.faces, self.colors), opacity, double_sided)
@@ -57,7 +56,6 @@ def boxes(centers, sizes, colors, shade: bool = True) -> Shape:
         corners.astype(np.float32),
         _quad_faces(len(d)),
         np.repeat(quad_col, 4, axis=0),
-        np.repeat(_NORMALS[d].astype(np.float32), 4, axis=0),
     )
 
 
@@ -86,8 +84,7 @@ def flat_arrows(starts, ends, colors, width: float = 0.12, head_width: float = 0
                       neck - side * hh, b, neck + side * hh], axis=1)  # (N, 7, 3)
     base = (np.arange(n, dtype=np.uint32) * 7)[:, None, None]
     faces = (base + np.array([[0, 1, 2], [0, 2, 3], [4, 5, 6]], np.uint32)).reshape(-1, 3)
-    normals = np.tile(np.array([0, 0, 1], np.float32), (n * 7, 1))
-    return Shape(verts.reshape(-1, 3).astype(np.float32), faces, np.repeat(col, 7, axis=0), normals)
+    return Shape(verts.reshape(-1, 3).astype(np.float32), faces, np.repeat(col, 7, axis=0))
 
 
 def merge(*shapes: Shape) -> Shape:
@@ -97,7 +94,6 @@ def merge(*shapes: Shape) -> Shape:
         np.concatenate([s.vertices for s in shapes]),
         np.concatenate([s.faces + np.uint32(o) for s, o in zip(shapes, offsets)]),
         np.concatenate([s.colors for s in shapes]),
-        np.concatenate([s.normals for s in shapes]),
     )
 
 
