@@ -382,6 +382,19 @@ def test_arrow_keys_and_space_drive_the_agent(browser, app):
         page.keyboard.press(key)
         wait_until(lambda: len(seen) > n, what=f"{key} to take a step")
         assert seen[-1].action == action and seen[-1].mode == "manual"
+    settle_camera(page)
+    still, _ = camera(page)
+    for key, action in (("j", 1), ("l", 2), ("i", 0)):  # the same without turning viser's camera
+        n = len(seen)
+        page.keyboard.press(key)
+        wait_until(lambda: len(seen) > n, what=f"{key} to take a step")
+        assert seen[-1].action == action and seen[-1].mode == "manual"
+    assert np.allclose(camera(page)[0], still, atol=1e-3)
+    page.get_by_text("Keyboard: take over the agent").click()  # the same as buttons
+    n = len(seen)
+    page.get_by_role("button", name="turn left (left / J)").click()
+    wait_until(lambda: len(seen) > n, what="the button to take a step")
+    assert seen[-1].action == 1
     assert page.errors == []
     page.close()
 

@@ -63,8 +63,11 @@ PLOT_PERIOD = 0.25  # seconds between plot refreshes while playing
 SPEED_RANGE = (1, 200)  # agent steps per second (the slider's range; `seapot serve --speed`)
 COMPARE_METHOD = "rmax"  # the side-by-side ghost: learning from nothing, on the same edits
 PICK_UP, PUT_DOWN = 3, 4  # voxelhome.Actions
-KEYS = (("arrowup", "forward", 0), ("arrowleft", "turn left", 1), ("arrowright", "turn right", 2),
-        ("space", "pick up / put down", None))
+# Keyboard control, MiniGrid's manual control: (what, the button's label, hotkeys). viser's own
+# keyboard camera controls also take the arrows (the camera turns a little with each press; viser
+# has no server-side switch for them), so I / J / L do the same without touching the camera.
+KEYS = (("forward", "forward (up / I)", ("arrowup", "I")), ("left", "turn left (left / J)", ("arrowleft", "J")),
+        ("right", "turn right (right / L)", ("arrowright", "L")), ("use", "pick up / put down (space)", ("space",)))
 
 
 class PortInUseError(ConfigError):
@@ -691,10 +694,11 @@ class ViewerApp:
             with gui.add_folder("Event log (newest first)"):
                 g["log"] = gui.add_markdown(self.readout.log_markdown())
             with gui.add_folder("Keyboard: take over the agent", expand_by_default=False):
-                gui.add_markdown("**Up** forward, **left / right** turn, **space** pick up or put down "
-                                 "(pauses the run; the agent learns from what you do). Click the 3D view first.")
-                for key, label, _ in KEYS:
-                    g[f"key_{key}"] = gui.add_button(f"{label} ({'space' if key == 'space' else key[5:]})")
+                gui.add_markdown("**Up** (or **I**) forward, **left / right** (or **J / L**) turn, **space** pick up "
+                                 "or put down: each key pauses the run and takes that step; the agent learns "
+                                 "from what you do. The arrows also turn the camera a little (viser's own keys).")
+                for what, label, _ in KEYS:
+                    g[f"key_{what}"] = gui.add_button(label)
             with gui.add_folder("Legend"):
                 g["legend"] = gui.add_html(legend_html())
             with gui.add_folder("View"):
@@ -820,12 +824,12 @@ class ViewerApp:
         def _(_) -> None:
             self._frame_camera()
 
-        for key, _, _ in KEYS:
-            what = {"arrowup": "forward", "arrowleft": "left", "arrowright": "right", "space": "use"}[key]
-            g[f"key_{key}"].on_click(lambda _, what=what: self.manual(what))
-            command = self.server.gui.add_command(f"Agent: {what}", hotkey=key)
-            command.on_trigger(lambda _, what=what: self.manual(what))
-            g[f"command_{key}"] = command
+        for what, _, hotkeys in KEYS:
+            g[f"key_{what}"].on_click(lambda _, what=what: self.manual(what))
+            for key in hotkeys:
+                command = self.server.gui.add_command(f"Agent: {what}", hotkey=key)
+                command.on_trigger(lambda _, what=what: self.manual(what))
+                g[f"command_{key}"] = command
 
         g["watch"].on_update(lambda _: self._mark_plots())
 
