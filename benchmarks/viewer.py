@@ -236,7 +236,7 @@ def bench_cold_start() -> None:
                 page.goto(first["url"])
                 page.wait_for_function(READY, timeout=60_000)
                 page_s = time.perf_counter() - t0
-                ready = json.loads(child.stdout.readline())
+                json.loads(child.stdout.readline())  # the agent is ready
                 agent_s = time.perf_counter() - t0
                 child.stdin.write("go\n")
                 child.stdin.flush()

@@ -523,9 +523,9 @@ def test_live_numbers_come_from_events():
 def test_every_mode_is_explained():
     from web.readout import MODES, explain_mode
 
-    assert set(MODES) == {"source", "local", "explore", "learn"}
+    assert set(MODES) == {"source", "local", "explore", "learn", "manual"}
     assert explain_mode("explore").startswith("explore: exploring the sub-space")
-    assert explain_mode("manual") == "manual"
+    assert explain_mode("something new") == "something new"
 
 
 def test_the_legend_names_every_colour_the_scene_draws():

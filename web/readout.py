@@ -18,7 +18,6 @@ from collections import deque
 from dataclasses import dataclass
 
 from seapot.events import (
-    ChangeDetected,
     EpisodeEnded,
     Event,
     ExplorationStep,
@@ -35,6 +34,7 @@ MODES = {
     "local": "a local policy, learned where the world changed, replaces the source policy",
     "explore": "exploring the sub-space around a detected change (R-MAX inside the closure)",
     "learn": "learning the task from nothing (no transfer)",
+    "manual": "you chose the action (keyboard); the agent learns from it",
 }
 
 
