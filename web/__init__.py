@@ -1,7 +1,7 @@
 """web: the live viser viewer. It draws the world and the agent's events and turns clicks into
 world edits; it never computes RL itself.
 
-`app` (the server, controls, plots, click edits, the side-by-side ghost), `scene` (scene nodes
+`app` (the server, controls, plots, click edits), `ghost` (the side-by-side R-MAX run), `scene` (scene nodes
 from events and edits), `readout` (the event log and the live numbers, from events), `legend`
 (what every colour means), `checks` (edits that would break the task), `warmup` (numba kernels
 compiled before the agent needs them), `mesh` (the house as exposed voxel faces), `glb` /

@@ -50,6 +50,7 @@ from voxelhome.blocks import AIR, BLOCKS, OBSTACLE
 from voxelhome.errors import WorldEditError
 from voxelhome.world import FEET, HEADING_DX, HEADING_DY
 from web.checks import edit_problem
+from web.ghost import Ghost
 from web.legend import legend_html
 from web.methods import AgentFactory, method_names, method_title
 from web.raycast import agent_hit, raycast
@@ -148,19 +149,6 @@ class RunStats:
     episode_rewards: list[float] = field(default_factory=list)
     last_event: str = "-"
     counts: dict[str, int] = field(default_factory=dict)
-
-
-@dataclass
-class Ghost:
-    """The side-by-side run: another method on the same scenario and the same edits."""
-
-    method: str
-    env: object
-    agent: object
-    driver: Driver
-    schedule: object
-    episode_rewards: list[float] = field(default_factory=list)
-    pending: deque = field(default_factory=deque)  # user edits it could not take yet (its agent stood there)
 
 
 class _Steered:
@@ -364,13 +352,13 @@ class ViewerApp:
                 self.warmup_report = spent
         bus = EventBus()
         env, agent, driver, schedule = scenario.start(method, params, bus, self.agent_factory)
-        ghost = self._make_ghost(scenario, params) if compare else None
+        ghost = Ghost.start(scenario, COMPARE_METHOD, params, on_episode=self._mark_dirty) if compare else None
         with self.run_lock:
             reframe = self.driver is None or scenario is not self.scenario
             if self.env is not None:
                 self.env.close()
             if self.ghost is not None:
-                self.ghost.env.close()
+                self.ghost.close()
             self.scenario, self.method, self.params, self.compare = scenario, method, params, compare
             self.env, self.agent, self.bus, self.driver, self.schedule = env, agent, bus, driver, schedule
             self.ghost = ghost
@@ -389,12 +377,7 @@ class ViewerApp:
                 with env.unwrapped.world.lock:
                     schedule.apply_due(driver)  # what the file scripts for before the first step
             driver.reset()
-            if ghost is not None:
-                ghost.schedule.apply_due(ghost.driver)
-                ghost.driver.reset()
-                self.scene.show_ghost(ghost.env.unwrapped, ghost.driver.state)
-            else:
-                self.scene.show_ghost(None, None)
+            self.scene.show_ghost(*((ghost.env.unwrapped, ghost.state) if ghost is not None else (None, None)))
             self.scene.show_state(driver.state)
             self.scene.flush()
             self._record_reading(driver.state, None)
@@ -402,14 +385,8 @@ class ViewerApp:
             self._plots_dirty = True
             self._refresh_gui(force=True)
 
-    def _make_ghost(self, scenario: ViewerScenario, params: dict) -> Ghost:
-        gbus = EventBus()
-        env, agent, driver, schedule = scenario.start(COMPARE_METHOD, params, gbus, None)
-        ghost = Ghost(COMPARE_METHOD, env, agent, driver, schedule)
-        gbus.subscribe(lambda e: ghost.episode_rewards.append(float(e.total_reward))
-                       if isinstance(e, EpisodeEnded) else None)
-        gbus.subscribe(lambda e: setattr(self, "_plots_dirty", True) if isinstance(e, EpisodeEnded) else None)
-        return ghost
+    def _mark_dirty(self) -> None:
+        self._plots_dirty = True
 
     def camera_pose(self, top_down: bool | None = None) -> dict:
         """Where the camera goes to frame the house: position, look_at, up, fov (radians)."""
@@ -461,7 +438,9 @@ class ViewerApp:
                     finally:
                         self.driver.agent = agent
                     self._record_reading(res.next_state, res.info.get("distance"))
-                self._step_ghost()
+                if self.ghost is not None:
+                    self.ghost.step()
+                    self.scene.show_ghost(self.ghost.env.unwrapped, self.ghost.state)
                 self.stats.step = self.driver.t
                 self.stats.reward = self.driver.total_reward
                 self.stats.total_steps += 1
@@ -474,24 +453,6 @@ class ViewerApp:
             self.scene.flush()
         self._refresh_gui(force=not self.playing)
         return taken
-
-    def _step_ghost(self) -> None:
-        g = self.ghost
-        if g is None:
-            return
-        world = g.env.unwrapped.world
-        with world.lock:
-            while g.pending:
-                kind, x, y, block = g.pending[0]
-                try:
-                    world.place(x, y, block, FEET) if kind == "place" else world.remove(x, y)
-                except WorldEditError:
-                    if world.agent_cell == (x, y):
-                        break  # its agent stands there: it gets the edit once it moves on
-                g.pending.popleft()
-            g.schedule.apply_due(g.driver)
-            g.driver.step()
-        self.scene.show_ghost(g.env.unwrapped, g.driver.state)
 
     def manual(self, what: str) -> str:
         """Keyboard control: "forward", "left", "right" or "use" (pick up or put down)."""
@@ -596,7 +557,7 @@ class ViewerApp:
                         raise WorldEditError(problem)
                 edit = world.place(x, y, block, FEET)
             if self.ghost is not None:
-                self.ghost.pending.append(("place", x, y, block))
+                self.ghost.queue_edit("place", x, y, block)
         text = f"placed {BLOCKS[edit.block].name} at ({x}, {y})"
         self._note(text)
         return text
@@ -612,7 +573,7 @@ class ViewerApp:
             with world.lock:
                 edits = world.remove(x, y)
             if self.ghost is not None:
-                self.ghost.pending.append(("remove", x, y, None))
+                self.ghost.queue_edit("remove", x, y)
         names = sorted({BLOCKS[e.block].name for e in edits})
         text = f"removed {', '.join(names)} at ({x}, {y})"
         self._note(text)
