@@ -982,3 +982,30 @@ def test_a_failing_warm_up_leaves_the_error_to_the_real_run():
         app.start(port=0)
         with pytest.raises(ConfigError, match="unknown method 'no-such-method'"):
             app.restart(method="no-such-method")
+
+
+def test_an_edit_where_the_ghost_stands_waits_until_it_moves_on():
+    from web.checks import edit_problem
+
+    with ViewerApp(resolve_scenario("household-nav"), shadows=False, playing=False, compare=True) as app:
+        app.start(port=0)
+        ghost = app.ghost
+        gworld = ghost.env.unwrapped.world
+        for _ in range(200):
+            app.step(1)
+            cell = gworld.agent_cell
+            if cell != app.agent_pose()[:2] and edit_problem(app.env, *cell) is None \
+                    and not app.env.unwrapped.world.is_blocked(*cell):
+                break
+        else:
+            raise AssertionError("the two agents never stood apart on a free cell")
+        app.place_obstacle(*cell)
+        assert list(ghost.pending) == [("place", cell[0], cell[1], OBSTACLE)]
+        for _ in range(200):
+            before = gworld.agent_cell
+            app.step(1)
+            if before == cell and gworld.agent_cell == cell:
+                assert not gworld.is_blocked(*cell)  # still waiting: its agent is there
+            if gworld.is_blocked(*cell):
+                break
+        assert gworld.is_blocked(*cell) and not ghost.pending
