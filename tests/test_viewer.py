@@ -235,6 +235,12 @@ def test_subspace_event_draws_closure_and_frontier_cells(scene_setup):
     change = scene._handles["/seapot/change"]
     assert np.allclose(np.asarray(change.position)[:2], (6.5, -2.5))
     assert scene.drawn["/seapot/change"]["headings"].tolist() == [0]
+    # Seen over the walls: a red post at the change and the closure's outline, both above the house.
+    top = np.flatnonzero((env.world.voxels != 0).any(axis=(0, 1))).max() + 1
+    assert scene.drawn["/seapot/change_beacon"]["top"] > top
+    assert scene.drawn["/seapot/change_beacon"]["cells"].tolist() == [[6, 2]]
+    outline = scene.drawn["/seapot/closure_outline"]["segments"]
+    assert (outline[:, :, 2] > top).all() and len(outline) == 6  # the two cells' outer edges
 
 
 def test_local_policy_arrows_show_only_while_in_use(scene_setup):
@@ -470,3 +476,536 @@ def test_scenario_names_resolve_and_unknown_ones_say_what_is_accepted():
     with pytest.raises(ConfigError, match="does not exist"):
         resolve_scenario("missing.toml")
     assert isinstance(resolve_scenario("taxi"), ViewerScenario)
+
+
+# -- the viewer explains itself (issue 15) -----------------------------------------------------
+
+
+def test_event_log_keeps_the_last_20_events_with_episode_and_step_and_skips_per_step_ones():
+    from seapot.events import EpisodeEnded, ExplorationStep
+    from web.readout import LOG_LENGTH, RunReadout
+
+    r = RunReadout(100, where=lambda s: f"state {s}")
+    r(ChangeDetected(2, 7, 42, 0.9, "bocpd"))
+    for t in range(30):
+        r(StepTaken(2, 8 + t, 1, 0, 1, -1.0))
+        r(ExplorationStep(2, 8 + t, 0, 1, 0, 1))
+    assert [(line.episode, line.step) for line in r.log] == [(2, 7)]
+    assert "change detected at state 42" in r.log_markdown() and "| 2 | 7 |" in r.log_markdown()
+    for k in range(25):
+        r(EpisodeEnded(k, 10, -10.0, True))
+    assert len(r.log) == LOG_LENGTH == 20
+    md = r.log_markdown().splitlines()
+    assert md[2].startswith("| 24 | 10 | episode 24 ended")  # newest first
+    assert "change detected" not in r.log_markdown()  # 26 events: the oldest fell off
+
+
+def test_live_numbers_come_from_events():
+    from seapot.events import EpisodeEnded, ExplorationStep
+    from web.readout import RunReadout
+
+    r = RunReadout(8000)
+    assert "no sub-space yet" in r.numbers()
+    r(SubspaceExtracted(0, 5, 0, 3, 3, tuple(range(14)), (20, 21), (20,), (1.0,)))
+    for t in range(6):
+        r(ExplorationStep(0, 6 + t, 0, 3, 0, 4))
+    r(PolicyComposed(0, 12, 0, (3, 4, 5)))
+    r(PolicyComposed(0, 12, 1, (5, 6)))
+    text = r.numbers()
+    assert "**14** of 8,000 states (**0.2%**)" in text
+    assert "**6** this episode, **6** in all" in text
+    assert "source in **4** states" in text  # the union of the composed states
+    r(EpisodeEnded(0, 20, -20.0, True))
+    r(ExplorationStep(1, 1, 0, 3, 0, 4))
+    assert "**1** this episode, **7** in all" in r.numbers()
+
+
+def test_every_mode_is_explained():
+    from web.readout import MODES, explain_mode
+
+    assert set(MODES) == {"source", "local", "explore", "learn", "manual"}
+    assert explain_mode("explore").startswith("explore: exploring the sub-space")
+    assert explain_mode("something new") == "something new"
+
+
+def test_the_legend_names_every_colour_the_scene_draws():
+    from web import scene as sc
+    from web.legend import _hex, legend_entries, legend_html
+
+    names = [name for name, _, _ in legend_entries()]
+    for needed in ("agent", "item", "landmark", "obstacle", "detected change", "closure", "frontier / local goals",
+                   "value scale"):
+        assert needed in names
+    html = legend_html()
+    for color in (sc.BODY_COLOR, sc.LANDMARK_COLOR, COLORS[OBSTACLE], sc.CHANGE_COLOR, sc.CLOSURE_COLOR,
+                  sc.FRONTIER_LOW, sc.FRONTIER_HIGH, sc.SOURCE_POLICY_COLOR):
+        assert _hex(color) in html
+
+
+def test_layers_say_what_they_show_and_none_is_called_seapot():
+    from web.scene import LAYER_LABELS, LayerToggles
+
+    assert set(LAYER_LABELS) == set(LayerToggles.__dataclass_fields__)
+    assert "seapot" not in LayerToggles.__dataclass_fields__
+    assert "closure" in LAYER_LABELS["subspace"] and "frontier" in LAYER_LABELS["subspace"]
+
+
+def _seapot_meets_an_obstacle(app, limit=80):
+    """Step until the agent faces a free cell its source policy walks into; block it."""
+    from web.scene import source_arrays
+
+    world = app.env.unwrapped.world
+    policy, _ = source_arrays(app.agent)
+    for _ in range(limit):
+        ahead = app.cell_ahead()
+        if policy[app.driver.state] == 0 and world.inside(*ahead) and not world.is_blocked(*ahead):
+            try:
+                app.place_obstacle(*ahead)
+                return ahead
+            except WorldEditError:
+                pass
+        app.step(1)
+    raise AssertionError("never found a cell to block")
+
+
+def test_pause_on_change_detected_stops_the_run_at_the_detection():
+    with ViewerApp(resolve_scenario("household"), shadows=False, playing=False) as app:
+        app.start(port=0)
+        app._gui["pause_on_change"].value = True  # as the checkbox does (its callback)
+        app.pause_on_change = True
+        _seapot_meets_an_obstacle(app)
+        app.play()
+        taken = app.step(200)
+        assert taken < 200 and not app.playing
+        change = [e for e in app.events if e.kind == "change_detected"][-1]
+        assert app.driver.t == change.step  # stopped right after the step that detected it
+        assert "change detected" in app._gui["log"].content
+
+
+def test_without_pause_on_change_the_run_goes_on():
+    with ViewerApp(resolve_scenario("household"), shadows=False, playing=False) as app:
+        app.start(port=0)
+        _seapot_meets_an_obstacle(app)
+        app.play()
+        assert app.step(60) == 60 and app.playing
+        assert any(e.kind == "change_detected" for e in app.events)
+
+
+def test_method_menu_lists_titles_and_apply_restarts_with_the_method_they_name():
+    with ViewerApp(resolve_scenario("household-nav"), shadows=False, playing=False) as app:
+        app.start(port=0)
+        options = app._gui["method"].options
+        assert "SEAPoT (selective exploration)" in options and "R-MAX, no transfer" in options
+        assert "seapot" not in options and app._gui["method"].value == "SEAPoT (selective exploration)"
+        status = app._gui["status"].content
+        assert "mode **source: following the source policy" in status  # the mode, explained
+        assert "no sub-space yet" in status and "exploration steps" in status  # the live numbers
+        app._gui["method"].value = "R-MAX, no transfer"
+        app._restart_from_gui(app.scenario, app._method_titles[app._gui["method"].value], {})
+        assert app.method == "rmax"
+        assert "R-MAX, no transfer" in app.status_markdown()
+
+
+# -- rough edges --------------------------------------------------------------------------------
+
+
+def test_reset_clears_the_reward_curve():
+    with ViewerApp(resolve_scenario("household-nav"), shadows=False, playing=False) as app:
+        app.start(port=0)
+        while not app.stats.episode_rewards:
+            app.step(20)
+        app._refresh_gui(force=True)
+        assert len(app._gui["reward_plot"].data[0]) >= 1
+        app.restart()
+        assert [len(a) for a in app._gui["reward_plot"].data] == [0, 0]
+
+
+def test_reward_axis_has_room_for_the_minus_sign_and_episode_ticks_are_whole():
+    from web.app import INTEGER_INCRS
+
+    with ViewerApp(resolve_scenario("household-nav"), shadows=False, playing=False) as app:
+        app.start(port=0)
+        x_axis, y_axis = app._gui["reward_plot"].axes
+        assert all(float(i).is_integer() and i >= 1 for i in x_axis["incrs"]) and x_axis["incrs"] == INTEGER_INCRS
+        assert y_axis["size"] >= 60  # "-1,000" in the axis font needs about 45 px beside the ticks
+        assert app._gui["change_plot"].axes[0]["incrs"] == INTEGER_INCRS
+
+
+def test_unticking_the_trail_while_paused_removes_it_at_once(scene_setup):
+    scene, env, bus = scene_setup
+    a, b = env.encode(8 * 10 + 1, 0, 0, 0), env.encode(7 * 10 + 1, 0, 0, 0)
+    bus.emit(StepTaken(0, 0, a, 0, a, -1.0))
+    bus.emit(StepTaken(0, 1, a, 0, b, -1.0))
+    scene.flush()
+    assert "/trail" in scene.node_names()
+    scene.set_toggles(trail=False)  # no flush, no step: the run is paused
+    assert "/trail" not in scene.node_names()
+    scene.set_toggles(trail=True)
+    assert "/trail" in scene.node_names()
+
+
+def test_obstacles_on_the_items_cell_or_the_goal_tile_are_refused_with_the_reason():
+    with ViewerApp(resolve_scenario("household"), shadows=False, playing=False) as app:
+        app.start(port=0)
+        world = app.env.unwrapped.world
+        kx, ky = world.landmarks["kitchen"]  # the cup lies there
+        with pytest.raises(WorldEditError, match=r"kitchen, where the item lies: an obstacle there makes the task"):
+            app.place_obstacle(kx, ky)
+        sx, sy = world.landmarks["study"]  # where it goes
+        with pytest.raises(WorldEditError, match="is the study"):
+            app.place_obstacle(sx, sy)
+        assert not world.is_blocked(kx, ky) and not world.is_blocked(sx, sy)
+        with pytest.raises(WorldEditError, match="study"):  # the same through a click
+            app.edit_from_ray((sx + 0.5, -sy - 0.5, 30.0), (0.0, 0.0, -1.0))
+
+
+def test_an_obstacle_that_cuts_the_agent_off_from_the_goal_is_refused():
+    with ViewerApp(resolve_scenario("household-nav"), shadows=False, playing=False) as app:
+        app.start(port=0)
+        world = app.env.unwrapped.world
+        x, y, _ = app.agent_pose()
+        assert not (x >= 5 and y <= 3), "the agent starts outside the bedroom's room"
+        app.place_obstacle(4, 2)  # one of the bedroom room's two doorways: the other still leads in
+        with pytest.raises(WorldEditError, match=r"cut the agent off from the bedroom"):
+            app.place_obstacle(7, 4)
+        assert not world.is_blocked(7, 4)
+
+
+def test_a_click_on_the_agent_says_so():
+    with ViewerApp(resolve_scenario("household-nav"), shadows=False, playing=False) as app:
+        app.start(port=0)
+        ax, ay, _ = app.agent_pose()
+        # From high above, straight down through the agent's head onto its own cell.
+        with pytest.raises(WorldEditError, match=rf"that is the agent, at \({ax}, {ay}\)"):
+            app.edit_from_ray((ax + 0.5, -ay - 0.5, 30.0), (0.0, 0.0, -1.0))
+        # A click on the floor beside it still edits.
+        world = app.env.unwrapped.world
+        bx, by = next((ax + dx, ay) for dx in (1, -1) if not world.is_blocked(ax + dx, ay))
+        assert app.edit_from_ray((bx + 0.5, -by - 0.5, 30.0), (0.0, 0.0, -1.0)) == f"placed obstacle at ({bx}, {by})"
+
+
+def test_agent_hit_is_where_the_ray_enters_the_body():
+    from web.raycast import agent_hit
+
+    assert agent_hit((3.5, -6.5, 20.0), (0.0, 0.0, -1.0), (3, 6)) == pytest.approx(20.0 - 2.6)
+    assert agent_hit((4.5, -6.5, 20.0), (0.0, 0.0, -1.0), (3, 6)) is None
+    assert agent_hit((3.5, -6.5, 2.0), (0.0, 0.0, 1.0), (3, 6)) == 0.0  # starts inside
+
+
+# -- the command line ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("args, says", [
+    (["--set", "agent.n=0"], "agent.n"),
+    (["--set", "agent.active_epsilon=2"], "active_epsilon"),
+    (["--set", "agent.nn=2"], "nn"),
+    (["--set", "nonsense"], "nonsense"),
+    (["--speed", "0"], "--speed 0 is not a speed the viewer runs at (1..200 steps per second)"),
+    (["--speed", "500"], "--speed 500 is not a speed the viewer runs at (1..200 steps per second)"),
+    (["--n", "9"], "--n is gone: use --set agent.n=9"),
+    (["--epsilon", "0.1"], "--epsilon is gone: use --set agent.active_epsilon=0.1"),
+])
+def test_serve_refuses_a_bad_value_in_one_line_with_exit_2(args, says, capsys, monkeypatch):
+    def stop(_):  # a viewer that started anyway stops at once (and the test fails on the exit code)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr("time.sleep", stop)
+    try:
+        code = cli.main(["serve", "--port", "0", "--paused", *args])
+    except SystemExit as exc:  # argparse's usage errors
+        code = exc.code
+    assert code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and says in err[0] and err[0].startswith("seapot serve: error: ")
+
+
+def test_serve_with_set_starts_the_viewer_with_those_settings(monkeypatch, capsys):
+    made = []
+
+    class Stop(Exception):
+        pass
+
+    import web.app
+
+    real_start = web.app.ViewerApp.start
+
+    def start(self, host="127.0.0.1", port=8080, wait=True):
+        made.append(self)
+        return real_start(self, host, port, wait)
+
+    def sleep(_):
+        made[0].wait_ready()
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(web.app.ViewerApp, "start", start)
+    monkeypatch.setattr("time.sleep", sleep)
+    assert cli.main(["serve", "--port", "0", "--paused", "--compare", "--set", "agent.n=9",
+                     "--set", "agent.active_epsilon=0.05"]) == 0
+    app = made[0]
+    assert app.ghost is not None and app.ghost.method == "rmax"
+    assert app.agent.config.n == 9 and app.agent.config.active_epsilon == 0.05
+    assert app._gui["n"].max >= 9 and app._gui["n"].value == 9 and app._gui["active_epsilon"].max == 1.0
+    assert "seapot viewer: http://127.0.0.1:" in capsys.readouterr().out
+
+
+def test_n_slider_covers_n_up_to_n_max_and_beyond_when_asked():
+    from web.app import n_max
+
+    world = voxelhome.get_house("household").build()
+    assert n_max(world) == 22
+    with ViewerApp(resolve_scenario("household", params={"n": 30}), shadows=False, playing=False) as app:
+        app.start(port=0)
+        assert app._gui["n"].max == 30 and app.agent.config.n == 30
+        app.restart(params={"n": 4})
+        assert app._gui["n"].max == 22 and app._gui["n"].value == 4
+
+
+def test_a_port_refused_for_lack_of_permission_is_not_called_taken(monkeypatch):
+    import errno
+
+    def bind(self, address):
+        raise PermissionError(errno.EACCES, "Permission denied")
+
+    monkeypatch.setattr(socket.socket, "bind", bind)
+    with pytest.raises(PortInUseError) as exc:
+        check_port_free("127.0.0.1", 80)
+    assert "needs privileges" in str(exc.value) and "taken" not in str(exc.value)
+
+
+def test_host_0000_gives_this_machines_address_and_the_page_answers_there():
+    import urllib.request
+
+    from web.app import page_address, public_address
+
+    ip = public_address()
+    assert page_address("0.0.0.0", 8080) == f"http://{ip}:8080"
+    assert page_address("127.0.0.1", 8080) == "http://127.0.0.1:8080"
+    with ViewerApp(resolve_scenario("taxi"), shadows=False, playing=False) as app:
+        url = app.start(host="0.0.0.0", port=0)
+        assert url == f"http://{ip}:{app.port}" and not url.startswith("http://0.0.0.0")
+        with urllib.request.urlopen(url, timeout=10) as reply:
+            assert reply.status == 200
+
+
+# -- start-up: the page before the agent, numba kernels warmed before the first step ---------------
+
+
+def test_the_page_shows_the_house_while_the_agent_is_still_being_built():
+    import threading
+
+    release = threading.Event()
+
+    def slow_factory(env, method, params):
+        release.wait(20)
+        return _ProbeAgent()
+
+    app = ViewerApp(resolve_scenario("household-nav", method="probe"), agent_factory=slow_factory, shadows=False,
+                    playing=False)
+    try:
+        app.start(port=0, wait=False)
+        assert not app.ready.is_set()
+        assert "/house/mesh" in app.scene.node_names()
+        assert "Preparing the agent" in app._gui["status"].content
+        assert app.step(3) == 0  # nothing to step yet
+        with pytest.raises(WorldEditError, match="still being prepared"):  # nor to edit: it would be lost
+            app.edit_from_ray((6.5, -6.5, 30.0), (0.0, 0.0, -1.0))
+        release.set()
+        app.wait_ready()
+        assert app.agent is not None and app.step(3) == 3
+    finally:
+        release.set()
+        app.close()
+
+
+def _kernels():
+    import sys
+
+    import numba.core.registry
+
+    out = {}
+    for name, module in list(sys.modules.items()):
+        if name.startswith("seapot"):
+            for attr, value in vars(module).items():
+                if isinstance(value, numba.core.registry.CPUDispatcher):
+                    out[f"{name}.{attr}"] = value
+    return out
+
+
+def test_after_the_warm_up_the_first_detection_compiles_no_kernel():
+    import web.warmup
+
+    web.warmup._done.discard("seapot")
+    with ViewerApp(resolve_scenario("household"), shadows=False, playing=False) as app:
+        app.start(port=0)
+        assert "seapot" in app.warmup_report  # warmed now, before the run was built
+        before = {k: len(d.signatures) for k, d in _kernels().items()}
+        _seapot_meets_an_obstacle(app)
+        for _ in range(80):
+            app.step(1)
+            if any(e.kind == "local_policy_solved" for e in app.events):
+                break
+        kinds = [e.kind for e in app.events]
+        assert "change_detected" in kinds and "subspace_extracted" in kinds and "local_policy_solved" in kinds
+        after = {k: len(d.signatures) for k, d in _kernels().items()}
+        assert {k: v for k, v in after.items() if v != before.get(k, 0)} == {}
+
+
+def test_switching_to_a_method_warms_its_kernels_before_its_run_starts():
+    import web.warmup
+
+    web.warmup._done.discard("dyna-q")
+    with ViewerApp(resolve_scenario("household-nav"), shadows=False, playing=False) as app:
+        app.start(port=0)
+        app.restart(method="dyna-q")
+        assert "dyna-q" in web.warmup._done and app.method == "dyna-q"
+
+
+def test_warm_up_runs_each_method_once_per_process():
+    from web.warmup import warm_up
+
+    scenario = resolve_scenario("household-nav")
+    warm_up(scenario, ["seapot"], scenario.params)
+    assert warm_up(scenario, ["seapot"], scenario.params) == {}
+
+
+# -- side by side, the agent's view, keyboard control ---------------------------------------------
+
+
+def test_side_by_side_runs_rmax_as_a_ghost_on_the_same_edits_with_both_reward_curves():
+    with ViewerApp(resolve_scenario("household-nav"), shadows=False, playing=False, compare=True) as app:
+        app.start(port=0)
+        ghost = app.ghost
+        assert ghost.method == "rmax" and type(ghost.agent).__name__ != type(app.agent).__name__
+        assert "/ghost" in app.scene.node_names() and "/ghost/body" in app.scene.node_names()
+        gx, gy, _ = ghost.env.unwrapped.pose(ghost.driver.state)
+        cell = next((x, y) for x, y in [(6, 6), (6, 7), (5, 6)] if (x, y) != (gx, gy))
+        app.place_obstacle(*cell)
+        app.step(1)
+        assert ghost.env.unwrapped.world.is_blocked(*cell)  # the ghost's world got the edit
+        assert ghost.driver.t == app.driver.t or ghost.driver.episode != app.driver.episode  # lockstep
+        app.remove_block(*cell)
+        app.step(1)
+        assert not ghost.env.unwrapped.world.is_blocked(*cell)
+        while not (app.stats.episode_rewards and ghost.episode_rewards):
+            app.step(50)
+        x, mine, theirs = app.reward_series()
+        assert len(x) == len(mine) == len(theirs) == max(len(app.stats.episode_rewards), len(ghost.episode_rewards))
+        assert mine[: len(app.stats.episode_rewards)].tolist() == app.stats.episode_rewards
+        assert theirs[: len(ghost.episode_rewards)].tolist() == ghost.episode_rewards
+        assert np.isnan(theirs[len(ghost.episode_rewards):]).all()
+        app._refresh_gui(force=True)
+        plot = app._gui["reward_plot"]
+        assert [s["label"] for s in plot.series] == ["episode", "SEAPoT (selective exploration)", "R-MAX, no transfer"]
+        assert len(plot.data) == 3
+        app.restart(compare=False)
+        assert app.ghost is None and "/ghost" not in app.scene.node_names()
+        assert len(app._gui["reward_plot"].series) == 2
+
+
+def test_the_agents_view_layer_covers_the_cells_of_its_viewpoint_grid():
+    with ViewerApp(resolve_scenario("household-nav"), shadows=False, playing=False) as app:
+        app.start(port=0)
+        env = app.env.unwrapped
+        for _ in range(6):
+            app.step(1)
+            view = env.viewpoint()
+            cells = app.scene.view_cells()
+            size = env.view_size
+            # Every cell drawn shows what the viewpoint says is there; cells outside the house are walls there.
+            assert len(cells) <= size * size
+            x0, y0, h = app.agent_pose()
+            from voxelhome.world import HEADING_DX, HEADING_DY
+            for i in range(size):
+                for j in range(size):
+                    x = x0 + i * HEADING_DX[h] + (j - size // 2) * HEADING_DX[(h + 1) % 4]
+                    y = y0 + i * HEADING_DY[h] + (j - size // 2) * HEADING_DY[(h + 1) % 4]
+                    inside = env.world.inside(x, y)
+                    assert inside == any((cells == (x, y)).all(axis=1))
+                    if inside and (x, y) != env.item_cell():
+                        assert view[i, j] == env.world.body_block(x, y)
+        assert "/agent_view" not in app.scene.node_names()
+        app.scene.set_toggles(agent_view=True)
+        assert "/agent_view" in app.scene.node_names()
+        assert len(app.scene.drawn["/agent_view"]["cells"]) == len(app.scene.view_cells())
+
+
+def test_keyboard_control_takes_the_persons_action_and_the_agent_learns_from_it():
+    with ViewerApp(resolve_scenario("household-nav"), shadows=False, playing=True) as app:
+        app.start(port=0)
+        app.pause()
+        seen = []
+        app.bus.subscribe(lambda e: seen.append(e) if e.kind == "step" else None)
+        for what, action in (("left", 1), ("right", 2), ("forward", 0), ("use", 3)):
+            app.manual(what)
+            assert seen[-1].action == action and seen[-1].mode == "manual"
+        assert not app.playing and app.snapshot()["total_steps"] == 4
+        assert app.driver.agent is app.agent  # steering is only for the step
+
+
+def _gltf_json(glb: bytes) -> dict:
+    n = struct.unpack("<I", glb[12:16])[0]
+    return json.loads(glb[20 : 20 + n])
+
+
+def test_glb_is_trimeshs_export_with_every_primitive_on_one_unlit_material():
+    from web.shapes import boxes
+
+    doc = _gltf_json(vmesh.to_glb(vmesh.build_mesh(voxelhome.get_house("household").build().voxels)))
+    assert "trimesh" in doc["asset"].get("generator", "")
+    assert doc["extensionsUsed"] == ["KHR_materials_unlit"]
+    assert len(doc["materials"]) == 1 and "alphaMode" not in doc["materials"][0]
+    prims = [p for m in doc["meshes"] for p in m["primitives"]]
+    assert prims and all(p["material"] == 0 for p in prims)
+    assert set(prims[0]["attributes"]) == {"POSITION", "COLOR_0"}  # no normals: unlit never reads them
+    shape = boxes([(0, 0, 0)], (1, 1, 1), (200, 30, 30))
+    see_through = _gltf_json(shape.glb(opacity=0.5, double_sided=True))["materials"][0]
+    assert see_through["alphaMode"] == "BLEND" and see_through["doubleSided"] is True
+    assert see_through["pbrMetallicRoughness"]["baseColorFactor"][3] == 0.5
+
+
+def test_vertex_colours_are_the_tone_mapping_inverse_of_the_srgb_colours_asked_for():
+    from web.glb import aces, colored_mesh, srgb_to_linear
+
+    colors = np.array([[162, 130, 78], [60, 180, 110], [230, 25, 25]], np.uint8)  # within reach of the tone map
+    tm = colored_mesh(np.eye(3), [[0, 1, 2]], colors)
+    stored = tm.visual.vertex_colors[:, :3].astype(float) / 255.0
+    shown = aces(stored) * 255.0  # what the page's tone mapping makes of them (linear)
+    assert np.abs(shown - srgb_to_linear(colors)).max() < 3.0
+
+
+def test_a_failing_warm_up_leaves_the_error_to_the_real_run():
+    from web.warmup import warm_up
+
+    scenario = resolve_scenario("household-nav")
+    assert warm_up(scenario, ["no-such-method"], scenario.params) == {}
+    with ViewerApp(scenario, shadows=False, playing=False) as app:
+        app.start(port=0)
+        with pytest.raises(ConfigError, match="unknown method 'no-such-method'"):
+            app.restart(method="no-such-method")
+
+
+def test_an_edit_where_the_ghost_stands_waits_until_it_moves_on():
+    from web.checks import edit_problem
+
+    with ViewerApp(resolve_scenario("household-nav"), shadows=False, playing=False, compare=True) as app:
+        app.start(port=0)
+        ghost = app.ghost
+        gworld = ghost.env.unwrapped.world
+        for _ in range(200):
+            app.step(1)
+            cell = gworld.agent_cell
+            if cell != app.agent_pose()[:2] and edit_problem(app.env, *cell) is None \
+                    and not app.env.unwrapped.world.is_blocked(*cell):
+                break
+        else:
+            raise AssertionError("the two agents never stood apart on a free cell")
+        app.place_obstacle(*cell)
+        assert list(ghost.pending) == [("place", cell[0], cell[1], OBSTACLE)]
+        for _ in range(200):
+            before = gworld.agent_cell
+            app.step(1)
+            if before == cell and gworld.agent_cell == cell:
+                assert not gworld.is_blocked(*cell)  # still waiting: its agent is there
+            if gworld.is_blocked(*cell):
+                break
+        assert gworld.is_blocked(*cell) and not ghost.pending
