@@ -9,6 +9,8 @@ dynamics.
 ## Action Space
 `Discrete(5)`: 0 forward, 1 turn left, 2 turn right, 3 pick up, 4 put down. With probability
 `slip` (default 0.2, the paper's 80/20) the agent turns left or right instead (half each).
+`task_actions` is the part of them the task can use: the first three for navigation, all five
+for pick-and-place.
 
 ## Observation Space
 `Dict`: `cell` (x, y), `heading` (0 north, 1 east, 2 south, 3 west), `inventory` (one bit per
@@ -94,6 +96,7 @@ class VoxelHomeEnv(gym.Env):
 
     metadata = {"render_modes": ["rgb_array", "ansi"], "render_fps": 8}
     navigation_actions = (Actions.FORWARD, Actions.TURN_LEFT, Actions.TURN_RIGHT)  # what moving needs
+    step_reward = STEP_REWARD  # the reward scale learners set their initial values by
 
     def __init__(
         self,
@@ -191,6 +194,12 @@ class VoxelHomeEnv(gym.Env):
         rest, p = np.divmod(rest, self.n_p)
         cell, heading = np.divmod(rest, 4)
         return cell, heading, p, d
+
+    @property
+    def task_actions(self) -> tuple[Actions, ...]:
+        """The actions the task can use: moving for navigation (a pick up or put down there is
+        always invalid), all five for pick-and-place. Every method gets the same set."""
+        return tuple(Actions) if self.places else self.navigation_actions
 
     @property
     def state(self) -> int:

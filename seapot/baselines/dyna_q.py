@@ -9,18 +9,24 @@ and samples an outcome in proportion, with its mean reward: the same algorithm w
 model that is right for stochastic dynamics.
 
 Defaults are the textbook's Dyna maze settings: alpha = 0.1, gamma = 0.95, epsilon = 0.1,
-Q starting at 0, and its largest planning budget, n = 50 updates per real step. The planning
-loop is a numba kernel: 50 updates cost a few microseconds, less than the environment step.
+and its largest planning budget, n = 50 updates per real step, with one change: Q starts at
+r_step / (1 - gamma) (`seapot.baselines.common.initial_value`, -20 here), not 0. The maze pays
+0 a step, where 0 is that same rule; under -1 a step, 0 is optimistic and sends the learner
+through every invalid action in every state. Only the task's actions are taken (and counted
+in the planning backups' max). The planning loop is a numba kernel: 50 updates cost a few
+microseconds, less than the environment step.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numba
 import numpy as np
 
 from seapot.adapter import n_actions, n_states
+from seapot.baselines.common import initial_value, task_actions
 from seapot.baselines.qtable import QTable
 from seapot.exceptions import ConfigError
 from seapot.model import TabularModel
@@ -35,14 +41,14 @@ class DynaQConfig:
         gamma: discount.
         epsilon: exploration rate of the epsilon-greedy behaviour.
         planning_steps: simulated updates per real step (n).
-        q0: initial Q value.
+        q0: initial Q value; None: r_step / (1 - gamma) (`common.initial_value`).
     """
 
     alpha: float = 0.1
     gamma: float = 0.95
     epsilon: float = 0.1
     planning_steps: int = 50
-    q0: float = 0.0
+    q0: float | None = None
 
     def __post_init__(self) -> None:
         if not 0.0 < self.alpha <= 1.0 or not 0.0 <= self.gamma < 1.0:
@@ -57,16 +63,20 @@ class DynaQAgent:
 
     Args:
         n_states, n_actions: the target task's sizes.
-        config: parameters.
+        config: parameters, with `q0` given (`build` applies the rule).
         rng: all of the agent's randomness.
+        actions: the task's actions (default: all).
     """
 
     name = "dyna-q"
     mode = "learn"
 
-    def __init__(self, n_states: int, n_actions: int, config: DynaQConfig, rng: np.random.Generator) -> None:
+    def __init__(self, n_states: int, n_actions: int, config: DynaQConfig, rng: np.random.Generator,
+                 actions: np.ndarray | None = None) -> None:
+        if config.q0 is None:
+            raise ConfigError("dyna-q: the agent needs q0; build() derives it from the task")
         self.config, self.rng = config, rng
-        self.table = QTable(n_states, n_actions, config.alpha, config.gamma, config.q0)
+        self.table = QTable(n_states, n_actions, config.alpha, config.gamma, config.q0, actions)
         self.model = TabularModel(n_states, n_actions, capacity=3)
         self.pairs = np.zeros(1024, np.int64)  # observed pairs s * A + a, in order first seen
         self.n_pairs = 0
@@ -121,4 +131,6 @@ def _plan(q, succ, done, count, reward_sum, total, n_slots, pairs, n_pairs, unif
 
 
 def build(env, source, rng, config: DynaQConfig, bus) -> DynaQAgent:
-    return DynaQAgent(n_states(env), n_actions(env), config, rng)
+    """Dyna-Q on the env's task actions, Q0 by its rule unless given."""
+    q0 = config.q0 if config.q0 is not None else initial_value(env, config.gamma)
+    return DynaQAgent(n_states(env), n_actions(env), dataclasses.replace(config, q0=q0), rng, task_actions(env))

@@ -9,6 +9,9 @@ own: nothing is shared between task slices or between pairs that lead to the sam
 
 An outcome is "seen" in the source only with the same next state and the same `done`
 (`SourceKnowledge.reach_done`), so a cell that became a hole is learnt as well.
+
+It plans and acts over the task's actions only (`seapot.baselines.common.task_actions`), like
+every method.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from seapot.baselines.common import action_mask
 from seapot.exceptions import ConfigError
 from seapot.model import TabularModel
 from seapot.planning import PlanningArrays, backward_order, q_state, q_values, value_iteration
@@ -45,11 +49,13 @@ class ModelTransferAgent:
     Args:
         source: the source task's knowledge.
         config: parameters.
+        allowed: bool (A,): the task's actions (default: all).
     """
 
     name = "model_transfer"
 
-    def __init__(self, source, config: ModelTransferConfig = ModelTransferConfig()) -> None:
+    def __init__(self, source, config: ModelTransferConfig = ModelTransferConfig(),
+                 allowed: np.ndarray | None = None) -> None:
         self.source, self.config = source, config
         self.policy = np.asarray(source.source_policy, dtype=np.int64)
         S, A = source.n_states, source.n_actions
@@ -57,7 +63,8 @@ class ModelTransferAgent:
         K = mdp.max_successors
         succ = np.ascontiguousarray(mdp.next_state, dtype=np.int32)
         cont = mdp.continuation()
-        rsa = np.where(source.tried(), mdp.expected_reward(), -np.inf)  # an untried pair: no option
+        usable = source.tried() if allowed is None else source.tried() & np.asarray(allowed, bool)
+        rsa = np.where(usable, mdp.expected_reward(), -np.inf)  # untried or not the task's: no option
         self.arrays = PlanningArrays(succ, cont, rsa, backward_order(succ, cont))
         self.value = np.asarray(source.value, dtype=np.float64)
         self.seen = TabularModel(S, A, capacity=K)  # every target observation of every pair
@@ -119,4 +126,4 @@ class ModelTransferAgent:
 
 
 def build(env, source, rng, config: ModelTransferConfig, bus) -> ModelTransferAgent:
-    return ModelTransferAgent(source, config)
+    return ModelTransferAgent(source, config, action_mask(env))

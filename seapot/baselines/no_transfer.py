@@ -1,10 +1,16 @@
-"""R-MAX learning the target from nothing: the paper's "no transfer" baseline."""
+"""R-MAX learning the target from nothing: the paper's "no transfer" baseline.
+
+It plans and acts over the task's actions only (`seapot.baselines.common.task_actions`, through
+R-MAX's action mask), as SEAPoT does: in a navigation task a pick up or put down is always
+invalid, and an optimistic learner would otherwise try each in every state.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
 from seapot.adapter import n_actions, n_states
+from seapot.baselines.common import action_mask
 from seapot.rmax import RMaxAgent, RMaxConfig
 
 
@@ -14,8 +20,9 @@ class NoTransfer:
     name = "rmax"
     mode = "learn"
 
-    def __init__(self, n_states: int, n_actions: int, config: RMaxConfig, rng: np.random.Generator) -> None:
-        self.learner = RMaxAgent(n_states, n_actions, config)
+    def __init__(self, n_states: int, n_actions: int, config: RMaxConfig, rng: np.random.Generator,
+                 action_mask: np.ndarray | None = None) -> None:
+        self.learner = RMaxAgent(n_states, n_actions, config, action_mask=action_mask)
         self.rng = rng
 
     def begin_episode(self, state: int, features: np.ndarray, episode: int) -> None:
@@ -29,4 +36,4 @@ class NoTransfer:
 
 
 def build(env, source, rng, config: RMaxConfig, bus) -> NoTransfer:
-    return NoTransfer(n_states(env), n_actions(env), config, rng)
+    return NoTransfer(n_states(env), n_actions(env), config, rng, action_mask(env))

@@ -1,11 +1,14 @@
 """The tabular Q-learning core the model-free baselines share (PPR, reward shaping, Dyna-Q).
 
-One (S, A) table, epsilon-greedy selection with ties broken at random, and the one-step
-Q-learning update. Ties matter more than they look: a fresh table is all zeros, and breaking
-ties by the lowest index would send every untried state "forward" (action 0), which is not
-what any of the baselines' papers describe. The table starts at `q0` (0 by default): with the
-paper's -1 step reward that is optimistic, so untried actions get tried, as in Watkins'
-tabular setting.
+One (S, A) table, epsilon-greedy selection over the task's actions with ties broken at random,
+and the one-step Q-learning update. Ties matter more than they look: a fresh table is constant,
+and breaking ties by the lowest index would send every untried state "forward" (action 0),
+which is not what any of the baselines' papers describe.
+
+The table starts at `q0`; the baselines pass `seapot.baselines.common.initial_value`,
+r_step / (1 - gamma), unless told otherwise. Actions outside the task's set (`actions`) are
+-inf in the table, so that no choice, no max over a next state and no greedy policy ever
+counts them, and neither the greedy nor the random choice ever takes them.
 """
 
 from __future__ import annotations
@@ -21,16 +24,23 @@ class QTable:
         n_actions: number of actions.
         alpha: step size.
         gamma: discount.
-        q0: initial value of every pair.
+        q0: initial value of every allowed pair.
+        actions: the actions that may be chosen (default: all).
     """
 
-    def __init__(self, n_states: int, n_actions: int, alpha: float, gamma: float, q0: float = 0.0) -> None:
-        self.q = np.full((int(n_states), int(n_actions)), float(q0))
+    def __init__(self, n_states: int, n_actions: int, alpha: float, gamma: float, q0: float = 0.0,
+                 actions: np.ndarray | None = None) -> None:
         self.n_actions = int(n_actions)
+        self.actions = (np.arange(self.n_actions, dtype=np.int64) if actions is None
+                        else np.asarray(actions, dtype=np.int64))
+        self.allowed = np.zeros(self.n_actions, bool)
+        self.allowed[self.actions] = True
+        self.q = np.full((int(n_states), self.n_actions), float(q0))
+        self.q[:, ~self.allowed] = -np.inf
         self.alpha, self.gamma = float(alpha), float(gamma)
 
     def greedy(self, s: int, rng: np.random.Generator, bias: np.ndarray | None = None) -> int:
-        """argmax_a Q(s, a) (+ bias[a]), ties broken uniformly."""
+        """argmax_a Q(s, a) (+ bias[a]) over the allowed actions, ties broken uniformly."""
         row = self.q[s] if bias is None else self.q[s] + bias
         top = row.max()
         best = np.flatnonzero(row >= top - 1e-12)
@@ -38,9 +48,9 @@ class QTable:
 
     def epsilon_greedy(self, s: int, epsilon: float, rng: np.random.Generator,
                        bias: np.ndarray | None = None) -> int:
-        """A uniformly random action with probability epsilon, else the greedy one."""
+        """A uniformly random allowed action with probability epsilon, else the greedy one."""
         if epsilon > 0.0 and rng.random() < epsilon:
-            return int(rng.integers(self.n_actions))
+            return int(self.actions[rng.integers(self.actions.size)])
         return self.greedy(s, rng, bias)
 
     def update(self, s: int, a: int, r: float, s2: int, done: bool) -> None:

@@ -10,21 +10,33 @@ expectation F equals R_adv, so the learner is pulled towards the source policy e
 the potential-based form keeps the target task's optimal policy optimal: following the
 source into a new obstacle earns nothing in the long run, so the agent learns its way round.
 
-The learner is SARSA (the shaping term needs the next action a', which SARSA has). Defaults:
-alpha = 0.1, beta = 0.1 (the potential's step size, as fast as the learner), gamma = 0.95,
-epsilon = 0.1, scale = 1 (one unit of advice per step against the -1 step cost), Q and Phi
-starting at 0. The paper's experiments add eligibility traces and tile coding for continuous
-states; in these tabular tasks there is no function approximation and the traces are left
-out (lambda = 0).
+The learner is SARSA(lambda), as Brys et al. learn (the shaping term needs the next action
+a', which SARSA has), with replacing traces (Singh and Sutton 1996: a revisited pair's trace
+is reset to 1, not added to; the worlds here slip, so pairs recur within an episode, and
+accumulating traces would over-credit those loops). The traces are sparse: only pairs whose
+trace is at least `trace_min` are kept and updated, about log(trace_min) / log(gamma lambda)
+of them (44 at the defaults), so a step costs the same on the household as on the
+Minecraft-like house. lambda = 0 is one-step SARSA, exactly the learner without traces. The
+potential Phi is learnt by one-step SARSA, as in Harutyunyan et al.
+
+Defaults: alpha = 0.1, beta = 0.1 (the potential's step size, as fast as the learner),
+gamma = 0.95, epsilon = 0.1, scale = 1 (one unit of advice per step against the -1 step cost),
+lambda = 0.9 (a common choice for tabular SARSA(lambda); the value Brys et al. used could not
+be checked here), Phi starting at 0 and Q at r_step / (1 - gamma)
+(`seapot.baselines.common.initial_value`, -20 here; 0 would be optimistic under -1 a step
+and make the learner try every invalid action). The paper's tile coding for continuous states
+has no counterpart in these tabular tasks. Only the task's actions are taken.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
 from seapot.adapter import n_actions, n_states
+from seapot.baselines.common import initial_value, task_actions
 from seapot.baselines.qtable import QTable
 from seapot.exceptions import ConfigError
 
@@ -39,7 +51,9 @@ class RewardShapingConfig:
         gamma: discount (of both).
         epsilon: exploration rate of the epsilon-greedy behaviour.
         scale: advice reward for taking the source policy's action.
-        q0: initial Q value.
+        q0: initial Q value; None: r_step / (1 - gamma) (`common.initial_value`).
+        lam: lambda, the decay of the eligibility traces (0: one-step SARSA).
+        trace_min: traces below this are dropped.
     """
 
     alpha: float = 0.1
@@ -47,7 +61,9 @@ class RewardShapingConfig:
     gamma: float = 0.95
     epsilon: float = 0.1
     scale: float = 1.0
-    q0: float = 0.0
+    q0: float | None = None
+    lam: float = 0.9
+    trace_min: float = 1e-3
 
     def __post_init__(self) -> None:
         if not (0.0 < self.alpha <= 1.0 and 0.0 < self.beta <= 1.0):
@@ -55,6 +71,9 @@ class RewardShapingConfig:
         if not 0.0 <= self.gamma < 1.0 or not 0.0 <= self.epsilon <= 1.0:
             raise ConfigError(f"reward shaping: need 0 <= gamma < 1 and 0 <= epsilon <= 1, "
                               f"got {self.gamma}, {self.epsilon}")
+        if not 0.0 <= self.lam <= 1.0 or not 0.0 < self.trace_min < 1.0:
+            raise ConfigError(f"reward shaping: need 0 <= lam <= 1 and 0 < trace_min < 1, "
+                              f"got {self.lam}, {self.trace_min}")
 
 
 class RewardShapingAgent:
@@ -63,23 +82,30 @@ class RewardShapingAgent:
     Args:
         n_states, n_actions: the target task's sizes.
         source_policy: (S,) the source task's policy.
-        config: parameters.
+        config: parameters, with `q0` given (`build` applies the rule).
         rng: all of the agent's randomness.
+        actions: the task's actions (default: all).
     """
 
     name = "rs"
     mode = "learn"
 
     def __init__(self, n_states: int, n_actions: int, source_policy: np.ndarray,
-                 config: RewardShapingConfig, rng: np.random.Generator) -> None:
+                 config: RewardShapingConfig, rng: np.random.Generator,
+                 actions: np.ndarray | None = None) -> None:
+        if config.q0 is None:
+            raise ConfigError("reward shaping: the agent needs q0; build() derives it from the task")
         self.config, self.rng = config, rng
         self.source_policy = np.asarray(source_policy, dtype=np.int64)
-        self.table = QTable(n_states, n_actions, config.alpha, config.gamma, config.q0)
+        self.table = QTable(n_states, n_actions, config.alpha, config.gamma, config.q0, actions)
         self.phi = np.zeros((int(n_states), int(n_actions)))
         self.pending: tuple[int, int, float, int] | None = None  # (s, a, r, s') awaiting a'
+        self.trace_pairs = np.zeros(0, np.int64)  # flat indices s * A + a with a live trace
+        self.traces = np.zeros(0)
 
     def begin_episode(self, state: int, features: np.ndarray, episode: int) -> None:
         self.pending = None  # the last step of a truncated episode has no a': no update
+        self.trace_pairs, self.traces = self.trace_pairs[:0], self.traces[:0]
 
     def act(self, state: int) -> int:
         a = self.table.epsilon_greedy(state, self.config.epsilon, self.rng)
@@ -102,7 +128,8 @@ class RewardShapingAgent:
         return self.table.policy()
 
     def _learn(self, s: int, a: int, r: float, s2: int, a2: int | None) -> None:
-        """One SARSA step of the potential, then of the learner with F added to r."""
+        """One SARSA step of the potential, then a SARSA(lambda) step of the learner with F
+        added to r."""
         c = self.config
         phi_sa = self.phi[s, a]
         phi_next = 0.0 if a2 is None else self.phi[s2, a2]
@@ -112,8 +139,31 @@ class RewardShapingAgent:
         shaping = c.gamma * phi_next - phi_sa
         q = self.table.q
         target = r + shaping + (0.0 if a2 is None else c.gamma * q[s2, a2])
-        q[s, a] += c.alpha * (target - q[s, a])
+        self._credit(s * q.shape[1] + a, target - q[s, a], done=a2 is None)
+
+    def _credit(self, pair: int, delta: float, done: bool) -> None:
+        """Q += alpha delta e over the live traces, with e(pair) replaced by 1; then decay."""
+        c = self.config
+        pairs, traces = self.trace_pairs, self.traces
+        hit = np.flatnonzero(pairs == pair)
+        if hit.size:
+            traces[hit[0]] = 1.0
+        else:
+            pairs, traces = np.append(pairs, pair), np.append(traces, 1.0)
+        q = self.table.q.reshape(-1)
+        q[pairs] += (c.alpha * delta) * traces
+        if done:
+            pairs, traces = pairs[:0], traces[:0]
+        else:
+            traces *= c.gamma * c.lam
+            live = traces >= c.trace_min
+            if not live.all():
+                pairs, traces = pairs[live], traces[live]
+        self.trace_pairs, self.traces = pairs, traces
 
 
 def build(env, source, rng, config: RewardShapingConfig, bus) -> RewardShapingAgent:
-    return RewardShapingAgent(n_states(env), n_actions(env), source.source_policy, config, rng)
+    """Shaped SARSA(lambda) on the env's task actions, Q0 by its rule unless given."""
+    q0 = config.q0 if config.q0 is not None else initial_value(env, config.gamma)
+    return RewardShapingAgent(n_states(env), n_actions(env), source.source_policy,
+                              dataclasses.replace(config, q0=q0), rng, task_actions(env))
