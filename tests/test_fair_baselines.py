@@ -256,3 +256,14 @@ def test_traces_are_replacing_and_sparse():
         s = s2
     bound = int(np.ceil(np.log(config.trace_min) / np.log(config.gamma * config.lam))) + 1
     assert 20 < most <= bound
+
+
+def test_a_truncated_episode_leaves_no_trace_in_the_next():
+    config = RewardShapingConfig(lam=0.9, q0=-20.0)
+    agent = RewardShapingAgent(10, 3, np.zeros(10, np.int64), config, np.random.default_rng(0))
+    agent.begin_episode(0, np.zeros(0), 0)
+    for s in range(5):
+        agent.observe(s, agent.act(s), -1.0, s + 1, np.zeros(0), False)
+    assert agent.trace_pairs.size > 0
+    agent.begin_episode(0, np.zeros(0), 1)
+    assert agent.trace_pairs.size == 0 and agent.traces.size == 0
