@@ -41,8 +41,10 @@ SETTINGS = {
     ],
     "lambda": [
         ("rs, lambda = 0 (one-step SARSA)", "rs", {"lam": 0.0}),
+        ("rs, lambda = 0.2", "rs", {"lam": 0.2}),
         ("rs, lambda = 0.5", "rs", {"lam": 0.5}),
         ("rs, lambda = 0.9 (default)", "rs", {}),
+        ("rs, lambda = 0.9 and q0 = 0", "rs", {"q0": 0.0}),
         ("rs, lambda = 0 and q0 = 0 (the old defaults)", "rs", {"lam": 0.0, "q0": 0.0}),
     ],
 }

@@ -11,7 +11,12 @@ its `__init__`, sets the attributes its `run()` reads (P as one scipy CSR matrix
 R per action), and runs exactly as many sweeps as textbook (Jacobi) value iteration from V = 0
 needs to guarantee a max-norm error of `--tol`; only `run()` is timed.
 
+The episode rates print R-MAX learning's steps/s beside the env alone's, measured back to back
+`--rate-repeats` times, and the median ratio learning / env alone (issue 12: the ratio, not
+the absolute rate, is the measure on a machine whose load moves).
+
 Run: python benchmarks/planning.py [--steps N] [--replan-steps N] [--repeats R]
+     [--rate-repeats R] [--only solve|replan|rates]
 """
 
 from __future__ import annotations
@@ -176,7 +181,8 @@ def replanning(env_id: str, steps: int, seed: int, baseline_every: int) -> None:
               f"{np.median(b) / med:,.0f}x faster at the median")
 
 
-def episodes_rate(env_id: str, steps: int, seed: int) -> None:
+def learning_rate(env_id: str, steps: int, seed: int) -> tuple[float, int, int]:
+    """Steps per second of a fresh R-MAX agent learning for `steps` steps: (rate, episodes, known)."""
     env = gym.make(env_id)
     adapter = make_adapter(env)
     agent = RMaxAgent(adapter.n_states, adapter.n_actions, RMaxConfig())
@@ -186,18 +192,40 @@ def episodes_rate(env_id: str, steps: int, seed: int) -> None:
     while done_steps < steps:
         done_steps += run_episode(env, agent, adapter, rng).steps
         episodes += 1
-    learn = done_steps / (time.perf_counter() - t0)
-    actions = np.random.default_rng(seed).integers(adapter.n_actions, size=steps).tolist()
+    return done_steps / (time.perf_counter() - t0), episodes, agent.n_known
+
+
+def env_rate(env_id: str, steps: int, seed: int) -> float:
+    """Steps per second of the env alone, random actions, resets included."""
+    env = gym.make(env_id)
+    actions = np.random.default_rng(seed).integers(int(env.action_space.n), size=steps).tolist()
     env.reset(seed=seed)
     t0 = time.perf_counter()
     for a in actions:
         _, _, terminated, truncated, _ = env.step(a)
         if terminated or truncated:
             env.reset()
-    raw = steps / (time.perf_counter() - t0)
-    print(f"{env_id:26s} R-MAX learning {learn:9,.0f} steps/s ({done_steps:,} steps, {episodes} "
-          f"episodes, {agent.n_known:,} pairs known); env alone {raw:9,.0f} steps/s "
-          f"-> R-MAX costs {1e6 / learn - 1e6 / raw:.1f} us a step")
+    return steps / (time.perf_counter() - t0)
+
+
+def episodes_rate(env_id: str, steps: int, seed: int, repeats: int) -> None:
+    """R-MAX learning's steps/s beside the env alone's, measured in turn `repeats` times.
+
+    Absolute rates move threefold with the machine's load; a learning run and an env run
+    back to back see about the same load, so their ratio (learning / env alone) is the measure:
+    the median of the per-repeat ratios, with the medians of the rates beside it.
+    """
+    learn, raw, ratios = [], [], []
+    for r in range(repeats):
+        rate, episodes, known = learning_rate(env_id, steps, seed + r)
+        learn.append(rate)
+        raw.append(env_rate(env_id, steps, seed + r))
+        ratios.append(learn[-1] / raw[-1])
+    lm, em, rm = np.median(learn), np.median(raw), np.median(ratios)
+    print(f"{env_id:26s} R-MAX learning {lm:9,.0f} steps/s, env alone {em:9,.0f} steps/s -> "
+          f"ratio learning / env alone {rm:.3f} (median of {repeats}; range {min(ratios):.3f}-"
+          f"{max(ratios):.3f}); R-MAX costs {1e6 / lm - 1e6 / em:.1f} us a step "
+          f"({steps:,} steps a run, last run {episodes} episodes, {known:,} pairs known)")
 
 
 def main() -> None:
@@ -207,6 +235,10 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--replan-steps", type=int, default=100_000)
     parser.add_argument("--steps", type=int, default=100_000, help="steps for the episode rates")
+    parser.add_argument("--rate-repeats", type=int, default=5,
+                        help="learning / env-alone measurements per house (their median is printed)")
+    parser.add_argument("--only", choices=["solve", "replan", "rates"], default=None,
+                        help="run one part only")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
     # compile / load every kernel once, outside the timings
@@ -214,11 +246,14 @@ def main() -> None:
     for s in range(9):
         warm.observe(s, 0, -1.0, s + 1, False)
     warm.act(0, np.random.default_rng(0))
-    full_solve(args.env, args.tol, args.repeats)
-    replanning(args.env, args.replan_steps, args.seed, baseline_every=1000)
-    print("\n== whole R-MAX episodes")
-    for env_id in ("voxelhome/Household-v0", args.env):
-        episodes_rate(env_id, args.steps, args.seed)
+    if args.only in (None, "solve"):
+        full_solve(args.env, args.tol, args.repeats)
+    if args.only in (None, "replan"):
+        replanning(args.env, args.replan_steps, args.seed, baseline_every=1000)
+    if args.only in (None, "rates"):
+        print("\n== whole R-MAX episodes: learning against the env alone, in the same run")
+        for env_id in ("voxelhome/Household-v0", args.env):
+            episodes_rate(env_id, args.steps, args.seed, args.rate_repeats)
 
 
 if __name__ == "__main__":

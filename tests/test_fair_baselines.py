@@ -267,3 +267,31 @@ def test_a_truncated_episode_leaves_no_trace_in_the_next():
     assert agent.trace_pairs.size > 0
     agent.begin_episode(0, np.zeros(0), 1)
     assert agent.trace_pairs.size == 0 and agent.traces.size == 0
+
+
+class _DenseTraces(RewardShapingAgent):
+    """SARSA(lambda) with a full (S, A) trace table: the reference for the sparse traces."""
+
+    def begin_episode(self, state, features, episode):
+        super().begin_episode(state, features, episode)
+        self.e = np.zeros_like(self.table.q)
+
+    def _credit(self, pair, delta, done):
+        c, e, q = self.config, self.e.reshape(-1), self.table.q.reshape(-1)
+        e[pair] = 1.0  # replacing
+        live = e > 0
+        q[live] += (c.alpha * delta) * e[live]
+        e *= 0.0 if done else c.gamma * c.lam
+
+
+def test_sparse_traces_are_sarsa_lambda_with_a_full_trace_table():
+    env = gym.make(NAV)
+    source = SourceKnowledge.from_model(env, np.random.default_rng(0))
+    runs = []
+    for cls in (RewardShapingAgent, _DenseTraces):
+        config = RewardShapingConfig(lam=0.9, q0=-20.0, trace_min=1e-300)  # nothing dropped
+        agent = cls(100, 5, source.source_policy, config, np.random.default_rng(3), task_actions(env))
+        driver = Driver(env, agent, seed=3)
+        runs.append(([driver.run_episode() for _ in range(30)], agent.table.q.copy()))
+    assert runs[0][0] == runs[1][0]
+    assert np.array_equal(runs[0][1], runs[1][1])
