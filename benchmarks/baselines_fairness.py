@@ -20,6 +20,7 @@ import numpy as np
 
 SOFA = {"name": "household-sofa", "world": {"house": "household"}, "task": {"kind": "pick_and_place"},
         "target": {"add": [[0, 7], [1, 7], [2, 7]], "block": "sofa"}, "agent": {"seed": 0}}
+SOFA_NAV = {**SOFA, "name": "household-sofa-nav", "task": {"kind": "navigate"}}
 
 # table name -> [(row label, method, params)]
 SETTINGS = {
@@ -28,6 +29,8 @@ SETTINGS = {
         ("ppr, q0 = rule (-20)", "ppr", {}),
         ("rs, q0 = 0", "rs", {"q0": 0.0}),
         ("rs, q0 = rule (-20)", "rs", {}),
+        ("rs with lambda = 0.9, q0 = 0", "rs", {"lam": 0.9, "q0": 0.0}),
+        ("rs with lambda = 0.9, q0 = rule (-20)", "rs", {"lam": 0.9}),
         ("dyna-q, q0 = 0", "dyna-q", {"q0": 0.0}),
         ("dyna-q, q0 = rule (-20)", "dyna-q", {}),
     ],
@@ -40,14 +43,20 @@ SETTINGS = {
         ("source policy, never adapted", "source", {}),
     ],
     "lambda": [
-        ("rs, lambda = 0 (one-step SARSA)", "rs", {"lam": 0.0}),
+        ("rs, lambda = 0 (one-step SARSA, default)", "rs", {}),
         ("rs, lambda = 0.2", "rs", {"lam": 0.2}),
         ("rs, lambda = 0.5", "rs", {"lam": 0.5}),
-        ("rs, lambda = 0.9 (default)", "rs", {}),
-        ("rs, lambda = 0.9 and q0 = 0", "rs", {"q0": 0.0}),
+        ("rs, lambda = 0.9", "rs", {"lam": 0.9}),
+        ("rs, lambda = 0.9 and q0 = 0", "rs", {"lam": 0.9, "q0": 0.0}),
         ("rs, lambda = 0 and q0 = 0 (the old defaults)", "rs", {"lam": 0.0, "q0": 0.0}),
     ],
+    "lambda-navigation": [  # the same house and sofa, navigation: every task action is valid
+        ("rs, lambda = 0 (default)", "rs", {}),
+        ("rs, lambda = 0.5", "rs", {"lam": 0.5}),
+        ("rs, lambda = 0.9", "rs", {"lam": 0.9}),
+    ],
 }
+SCENARIO = {"lambda-navigation": SOFA_NAV}  # tables on another scenario than SOFA
 
 
 def summarise(results: list[dict]) -> dict[str, tuple[float, float]]:
@@ -75,18 +84,19 @@ def main() -> None:
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     out = args.out or f"/tmp/baselines-{commit or 'nogit'}"  # stored results are keyed by job, not code
     tables = SETTINGS if args.only == "all" else {args.only: SETTINGS[args.only]}
-    jobs = {label: [Job.of(SOFA, method, params, run=r, episodes=args.episodes, stream="household/sofa")
-                    for r in range(args.runs)]
-            for rows in tables.values() for label, method, params in rows}
+    jobs = {(name, label): [Job.of(SCENARIO.get(name, SOFA), method, params, run=r, episodes=args.episodes,
+                                   stream=SCENARIO.get(name, SOFA)["name"].replace("household-", "household/"))
+                            for r in range(args.runs)]
+            for name, rows in tables.items() for label, method, params in rows}
     stats = run_jobs([j for js in jobs.values() for j in js], out, workers=args.workers)
     print(f"\nhousehold/sofa, {args.runs} runs x {args.episodes} episodes, commit {commit}; "
           "mean over runs +- standard error\n")
     for name, rows in tables.items():
-        print(f"### {name}\n")
+        print(f"### {name} ({SCENARIO.get(name, SOFA)['name']})\n")
         print("| setting | average | first 5 | last 10 | success % |")
         print("|---|---|---|---|---|")
         for label, _, _ in rows:
-            s = summarise([stats.results[j.key] for j in jobs[label]])
+            s = summarise([stats.results[j.key] for j in jobs[name, label]])
             cells = " | ".join(f"{m:.1f} +- {se:.1f}" for m, se in s.values())
             print(f"| {label} | {cells} |")
         print()

@@ -15,17 +15,27 @@ a', which SARSA has), with replacing traces (Singh and Sutton 1996: a revisited 
 is reset to 1, not added to; the worlds here slip, so pairs recur within an episode, and
 accumulating traces would over-credit those loops). The traces are sparse: only pairs whose
 trace is at least `trace_min` are kept and updated, about log(trace_min) / log(gamma lambda)
-of them (44 at the defaults), so a step costs the same on the household as on the
+of them (44 at lambda = 0.9), so a step costs the same on the household as on the
 Minecraft-like house. lambda = 0 is one-step SARSA, exactly the learner without traces. The
 potential Phi is learnt by one-step SARSA, as in Harutyunyan et al.
 
 Defaults: alpha = 0.1, beta = 0.1 (the potential's step size, as fast as the learner),
 gamma = 0.95, epsilon = 0.1, scale = 1 (one unit of advice per step against the -1 step cost),
-lambda = 0.9 (a common choice for tabular SARSA(lambda); the value Brys et al. used could not
-be checked here), Phi starting at 0 and Q at r_step / (1 - gamma)
-(`seapot.baselines.common.initial_value`, -20 here; 0 would be optimistic under -1 a step
-and make the learner try every invalid action). The paper's tile coding for continuous states
-has no counterpart in these tabular tasks. Only the task's actions are taken.
+Phi starting at 0 and Q at r_step / (1 - gamma) (`seapot.baselines.common.initial_value`, -20
+here; 0 would be optimistic under -1 a step and make the learner try every invalid action).
+Only the task's actions are taken. The paper's tile coding for continuous states has no
+counterpart in these tabular tasks.
+
+lambda defaults to 0 (one-step SARSA), measured rather than taken from the literature (the
+value Brys et al. used could not be checked here; 0.9 is the common choice). On the household
+pick-and-place task with a sofa, traces cost RS dearly: average reward -1,154 at lambda = 0,
+-1,891 at 0.2, -2,054 at 0.5, -2,423 at 0.9 (10 runs of 100 episodes,
+docs/results/baselines.md). There pick up and put down are task actions but invalid in most
+states; a trace hands each -10 back to the pairs that led there, pushing them below Q0, so
+untried pairs (invalid ones included) become the greedy choice: the traces turn the
+pessimistic start into an optimistic one. In navigation, where every task action is valid,
+lambda = 0.9 helps a little (household with the sofa, 3 runs of 60 episodes: -37.6 against
+-41.5). Set `lam` to learn with traces.
 """
 
 from __future__ import annotations
@@ -62,7 +72,7 @@ class RewardShapingConfig:
     epsilon: float = 0.1
     scale: float = 1.0
     q0: float | None = None
-    lam: float = 0.9
+    lam: float = 0.0
     trace_min: float = 1e-3
 
     def __post_init__(self) -> None:
