@@ -20,7 +20,8 @@ import numpy as np
 
 SOFA = {"name": "household-sofa", "world": {"house": "household"}, "task": {"kind": "pick_and_place"},
         "target": {"add": [[0, 7], [1, 7], [2, 7]], "block": "sofa"}, "agent": {"seed": 0}}
-SOFA_NAV = {**SOFA, "name": "household-sofa-nav", "task": {"kind": "navigate"}}
+SOFA_NAV = {**SOFA, "name": "household-sofa-nav",
+            "task": {"kind": "navigate", "goals": ["kitchen", "bedroom", "living_room", "study"]}}
 
 # table name -> [(row label, method, params)]
 SETTINGS = {
