@@ -37,9 +37,11 @@ SETTINGS = {
     ],
     "upsilon": [
         ("ppr, upsilon = 0.95", "ppr", {"upsilon": 0.95}),
+        ("ppr, upsilon = exp(-1/H) = 0.9804 (the first rule tried)", "ppr", {"upsilon": 0.9804}),
         ("ppr, upsilon = 0.99", "ppr", {"upsilon": 0.99}),
+        ("ppr, upsilon = 0.995", "ppr", {"upsilon": 0.995}),
         ("ppr, upsilon = 0.999", "ppr", {"upsilon": 0.999}),
-        ("ppr, upsilon = rule", "ppr", {}),
+        ("ppr, upsilon = rule (2^(-2/(H(H-1))) = 0.99944, H = 50.4)", "ppr", {}),
         ("ppr, upsilon = 0.95, q0 = 0 (the old defaults)", "ppr", {"upsilon": 0.95, "q0": 0.0}),
         ("source policy, never adapted", "source", {}),
     ],

@@ -216,10 +216,10 @@ def episodes_rate(env_id: str, steps: int, seed: int, repeats: int) -> None:
     the median of the per-repeat ratios, with the medians of the rates beside it.
     """
     learn, raw, ratios = [], [], []
-    for r in range(repeats):
-        rate, episodes, known = learning_rate(env_id, steps, seed + r)
+    for _ in range(repeats):  # one seed: every repeat does the same work, only the machine varies
+        rate, episodes, known = learning_rate(env_id, steps, seed)
         learn.append(rate)
-        raw.append(env_rate(env_id, steps, seed + r))
+        raw.append(env_rate(env_id, steps, seed))
         ratios.append(learn[-1] / raw[-1])
     lm, em, rm = np.median(learn), np.median(raw), np.median(ratios)
     print(f"{env_id:26s} R-MAX learning {lm:9,.0f} steps/s, env alone {em:9,.0f} steps/s -> "

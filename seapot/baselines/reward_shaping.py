@@ -34,8 +34,8 @@ docs/results/baselines.md). There pick up and put down are task actions but inva
 states; a trace hands each -10 back to the pairs that led there, pushing them below Q0, so
 untried pairs (invalid ones included) become the greedy choice: the traces turn the
 pessimistic start into an optimistic one. In navigation, where every task action is valid,
-lambda = 0.9 helps a little (household with the sofa, 3 runs of 60 episodes: -37.6 against
--41.5). Set `lam` to learn with traces.
+traces help: the same house and sofa, navigating, averages -105.6 at lambda = 0.9 against
+-165.4 at 0 (96% against 91% success). Set `lam` to learn with traces.
 """
 
 from __future__ import annotations
@@ -154,6 +154,9 @@ class RewardShapingAgent:
     def _credit(self, pair: int, delta: float, done: bool) -> None:
         """Q += alpha delta e over the live traces, with e(pair) replaced by 1; then decay."""
         c = self.config
+        if c.lam == 0.0:  # one-step SARSA: no trace outlives its step
+            self.table.q.reshape(-1)[pair] += c.alpha * delta
+            return
         pairs, traces = self.trace_pairs, self.traces
         hit = np.flatnonzero(pairs == pair)
         if hit.size:
