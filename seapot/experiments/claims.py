@@ -384,6 +384,7 @@ BASELINES = (
     SEAPOT,
     MethodSpec("PPR", "ppr"),
     MethodSpec("RS", "rs"),
+    MethodSpec("RS, traces (lambda 0.9)", "rs", (("lam", 0.9),)),
     MethodSpec("BPR", "bpr"),
     MethodSpec("Dyna-Q", "dyna-q"),
     MODEL_TRANSFER,

@@ -260,8 +260,16 @@ def write_report(path: Path, summaries: dict[str, dict[str, Any]]) -> None:
              "or put down) and 80/20 slip dynamics; source knowledge is the exact solution of the source world "
              "(source learning is sunk cost, as in the paper); an episode ends at the goal or at a step limit, "
              "which the paper does not state: the env's own, 10 x the house's cells (250 taxi, 1,000 "
-             "household, 7,920 Minecraft-like); runs are seeded, and all methods share each run's seeds. Setups, measures and the "
-             "baselines' defaults are described in docs/experiments.md of the seapot repository.", ""]
+             "household, 7,920 Minecraft-like); runs are seeded, and all methods share each run's seeds. "
+             "Every method acts with the task's actions (a navigation task: forward and the two turns, as SEAPoT's "
+             "sub-spaces; pick-and-place: all five); the Q-learning baselines (PPR, RS, Dyna-Q) start every Q "
+             "value at r_step / (1 - gamma) = -20, the value of an episode that never ends, not 0, which is "
+             "optimistic under -1 a step; PPR's upsilon comes from the source policy's expected episode length H "
+             "(upsilon^(H(H-1)/2) = 1/2: a whole source episode is reused without a break half the time), not the "
+             "0.95 of its paper's short episodes; RS is one-step SARSA (lambda = 0): its traces, as Brys et al. "
+             "use them, were measured to hurt here and are shown as a separate arm. docs/results/baselines.md "
+             "measures each of these rules against the old defaults. Setups, measures and the baselines' "
+             "defaults are described in docs/experiments.md of the seapot repository.", ""]
     for s in summaries.values():
         st = s["settings"]
         t = s.get("timing", {})
