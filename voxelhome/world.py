@@ -121,9 +121,12 @@ class World:
         """The cell index of (x, y)."""
         return int(y) * self.width + int(x)
 
-    def reachable(self, cell: tuple[int, int]) -> np.ndarray:
-        """(width, depth) bool mask of the cells the agent can walk to from (x, y) `cell`."""
+    def reachable(self, cell: tuple[int, int], also_blocked: tuple[tuple[int, int], ...] = ()) -> np.ndarray:
+        """(width, depth) bool mask of the cells the agent can walk to from (x, y) `cell`
+        (with the cells `also_blocked` blocked too: what an edit would leave reachable)."""
         free = ~self.blocked
+        for x, y in also_blocked:
+            free[x, y] = False
         reach = np.zeros_like(free)
         reach[cell] = free[cell]
         while True:

@@ -8,7 +8,6 @@ never does, so the viewer says why it refuses instead of letting the agent fail 
 
 from __future__ import annotations
 
-import numpy as np
 
 from voxelhome.blocks import BLOCKS_MOVEMENT, block_id
 
@@ -28,21 +27,6 @@ def task_cells(env) -> dict[tuple[int, int], str]:
     return out
 
 
-def _reach(free: np.ndarray, start: tuple[int, int]) -> np.ndarray:
-    reach = np.zeros_like(free)
-    reach[start] = True
-    while True:
-        grown = reach.copy()
-        grown[1:, :] |= reach[:-1, :]
-        grown[:-1, :] |= reach[1:, :]
-        grown[:, 1:] |= reach[:, :-1]
-        grown[:, :-1] |= reach[:, 1:]
-        grown &= free
-        if np.array_equal(grown, reach):
-            return reach
-        reach = grown
-
-
 def edit_problem(env, x: int, y: int, block: str | int = "obstacle") -> str | None:
     """Why placing `block` at (x, y) would break the task, or None when it would not.
 
@@ -55,10 +39,10 @@ def edit_problem(env, x: int, y: int, block: str | int = "obstacle") -> str | No
     if (x, y) in needed:
         return f"({x}, {y}) is the {needed[(x, y)]}: an obstacle there makes the task impossible"
     world = env.unwrapped.world
-    free = ~world.blocked.copy()
+    free = ~world.blocked
     free[x, y] = False
     ax, ay, _ = env.unwrapped.pose(env.unwrapped.state)
-    reach = _reach(free, (ax, ay))
+    reach = world.reachable((ax, ay), also_blocked=((x, y),))
     cut = [name for cell, name in needed.items() if free[cell] and not reach[cell]]
     if cut:
         return f"an obstacle at ({x}, {y}) would cut the agent off from the {', '.join(cut)}"
