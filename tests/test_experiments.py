@@ -104,3 +104,52 @@ def test_baselines_claim_scores_final_policies(tmp_path):
     stats = run_jobs(jobs, tmp_path, workers=1, progress=False)
     finals = [stats.results[j.key]["final_policy_return"] for j in jobs]
     assert all(f is not None and np.isfinite(f) for f in finals)
+
+
+def _synthetic(claim, opt, mean_of, started=None):
+    """ClaimData with made-up rewards: each arm's runs all score `mean_of(label)` per episode."""
+    from seapot.experiments.claims import ArmResult, ClaimData
+
+    arms = []
+    for arm in claim.all_arms(opt):
+        m = mean_of(arm.method.label)
+        rewards = np.full((opt.runs, opt.episodes), m) + np.arange(opt.runs)[:, None] * 0.1
+        recs = [{"started": (started or {}).get(arm.method.label, {})} for _ in range(opt.runs)]
+        arms.append(ArmResult(arm, rewards, np.ones_like(rewards, int), np.ones_like(rewards, bool),
+                              np.full(opt.runs, m), recs))
+    targets = {(a.arm.env, a.arm.target.name) for a in arms}
+    return ClaimData(claim, opt, arms, {t: -32.0 for t in targets}, {t: 1 for t in targets})
+
+
+def test_ablation_table_has_every_variant_and_the_subspaces_each_signal_started():
+    from seapot.experiments.claims import ABLATION
+
+    claim, opt = CLAIMS["ablation"], Options(runs=3, episodes=12)
+    labels = [m.label for m in ABLATION]
+    data = _synthetic(claim, opt, lambda lab: -400.0 if lab == labels[0] else -33.0,
+                      started={labels[0]: {"bocpd": 6, "active": 30}})
+    out = claim.analyse(data)
+    rows = [line for line in out["table"] if line.startswith("| ")][1:]
+    assert [r.split(" | ")[0][2:] for r in rows] == labels  # paper, each extension, each leave-one-out, default
+    assert rows[0].endswith("| 6.0 / 0.0 / 30.0 |") and rows[-1].endswith("| 0.0 / 0.0 / 0.0 |")
+    assert out["verdict"] == "measured" and "-399.9 per episode" in out["summary"]
+
+
+def test_regret_by_n_is_optimal_times_episodes_minus_the_rewards():
+    claim, opt = CLAIMS["closure-size"], Options(runs=3, episodes=10, envs=("household",))
+    grows = _synthetic(claim, opt, lambda lab: -32.0 - 10 * int(lab.rsplit("= ", 1)[1]))
+    out = claim.analyse(grows)
+    regret = out["per_env"]["household"]["regret"]
+    assert regret["SEAPoT, n = 1"]["mean"] == pytest.approx(10 * 10 * 1 - 10 * 0.1, abs=1.0)
+    assert regret["SEAPoT, n = 6"]["mean"] > regret["SEAPoT, n = 3"]["mean"] and out["verdict"] == "supported"
+    flat = claim.analyse(_synthetic(claim, opt, lambda lab: -40.0))
+    assert flat["verdict"] == "not supported"
+
+
+def test_runs_record_the_subspaces_each_signal_started():
+    from seapot.harness import execute
+
+    job = Arm("taxi-nav", TASKS[2], MethodSpec("SEAPoT", "seapot")).jobs(Options(runs=1, episodes=3))[0]
+    record = execute(job)
+    assert record.subspaces > 0 and sum(record.started.values()) == record.subspaces
+    assert set(record.started) <= {"bocpd", "model", "active"}
