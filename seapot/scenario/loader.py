@@ -20,7 +20,6 @@ from typing import Any
 from seapot.change import SIGNALS
 from seapot.scenario.reader import apply_override, parse_toml, read_text
 from seapot.scenario.schema import (
-    MISSING,
     ScenarioError,
     Section,
     check_int,
