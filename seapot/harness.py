@@ -86,7 +86,7 @@ class Job:
 
     def load(self):
         """The job's `Scenario` (loaded once per process)."""
-        return _scenario(self.scenario, self.path, self.base_dir)
+        return scenario_from(self.scenario, self.path, self.base_dir)
 
     def cost(self) -> float:
         """A rough relative cost, to start long jobs first (state count x learning from scratch)."""
@@ -102,7 +102,8 @@ def canonical(data: Any) -> str:
 _scenarios: dict[tuple[str, str, str], Any] = {}
 
 
-def _scenario(text: str, path: str = "<string>", base_dir: str = ""):
+def scenario_from(text: str, path: str = "<string>", base_dir: str = ""):
+    """The `Scenario` of canonical tables (loaded once per process)."""
     from seapot.scenario import load_scenario_dict
 
     key = (text, path, base_dir)
@@ -174,7 +175,7 @@ def _library_worlds(job: Job) -> list[tuple[str, Any]]:
     scenario = job.load()
     worlds = [("source", scenario.make_source_env())]
     for name, text in job.library:
-        worlds.append((name, _scenario(text).make_env()))
+        worlds.append((name, scenario_from(text).make_env()))
     return worlds
 
 
@@ -198,7 +199,7 @@ def policy_library(job: Job, cache_dir: str | None = None):
 
     scenario = job.load()
     parts = ["library", _world_key(scenario, "source"),
-             [[name, _world_key(_scenario(text), "target")] for name, text in job.library]]
+             [[name, _world_key(scenario_from(text), "target")] for name, text in job.library]]
     return _artifact("library", parts, cache_dir, build, save, load)
 
 
@@ -289,14 +290,6 @@ class RunRecord:
         d["applied_events"] = {str(k): v for k, v in self.applied_events.items()}
         return d
 
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> RunRecord:
-        names = {f.name for f in dataclasses.fields(cls)}
-        r = cls(**{k: v for k, v in d.items() if k in names})
-        r.changes = [{**c, "cell": tuple(c["cell"])} for c in r.changes]
-        r.applied_events = {int(k): v for k, v in r.applied_events.items()}
-        return r
-
 
 class Collector:
     """Listens to one run's event stream and fills its `RunRecord`."""
@@ -372,7 +365,7 @@ def execute(job: Job, cache_dir: str | None = None, *, scenario=None,
     if _uses_library(job):
         source = policy_library(job, cache_dir)
     elif _uses_source(job):
-        source = source_knowledge(job, cache_dir) if cache_dir is not None else scenario.source_knowledge()
+        source = source_knowledge(job, cache_dir)
     bus = EventBus()
     params = None if job.params is None else dict(job.params)
     session = scenario.start_run(job.method, params, run=job.run, bus=bus, source=source, stream=job.stream)

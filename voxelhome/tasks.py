@@ -136,6 +136,12 @@ def state_count(n_cells: int, places: list[str], goals: list[str]) -> int:
     return n_cells * 4 * n_p * n_d
 
 
+def task_state_count(spec: str | Task | dict, world) -> int:
+    """States of task `spec` in `world` (what its env's `n_states` will be), without building it."""
+    places, goals = make_task(spec).resolve(list(world.landmarks))
+    return state_count(world.n_cells, places, goals)
+
+
 def _check_names(names: list[str], landmarks: list[str], what: str, field: str) -> None:
     for i, n in enumerate(names):
         if n not in landmarks:

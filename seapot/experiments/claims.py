@@ -89,9 +89,9 @@ def scenario(env: str, target: Variant, opt: Options, source: Variant | None = N
 
 def make_env(env: str, world: Variant, opt: Options):
     """A fresh env of `env` whose world is `world` (the scenario's target)."""
-    from seapot.harness import _scenario
+    from seapot.harness import scenario_from
 
-    return _scenario(canonical(scenario(env, world, opt))).make_env()
+    return scenario_from(canonical(scenario(env, world, opt))).make_env()
 STATES = {"taxi": 2000, "household": 8000, "minecraft": 63360, "taxi-nav": 100}
 
 SOURCE = Variant("T1", description="the house as built (the source task)")

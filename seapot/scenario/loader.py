@@ -267,12 +267,12 @@ class _Loader:
                     "places": sec.strings("places", None), "source": sec.string("from", None),
                     "destination": sec.string("to", None)}
         try:  # voxelhome's rules; only the words and the key path are the file's
-            make_task({k: v for k, v in task.items() if v is not None}).resolve(landmarks)
+            places, goals = make_task({k: v for k, v in task.items() if v is not None}).resolve(landmarks)
         except TaskError as exc:
             raise self.task_error(exc, landmarks) from None
         start = self.start(sec, world, mission_start)
         max_steps = sec.integer("max_steps", None, 1, 1_000_000)
-        n_states = _state_count(world, task)
+        n_states = state_count(world.n_cells, places, goals)
         if n_states > MAX_STATES:
             raise ScenarioError(self.path, "task", f"{n_states:,} states ({world.width}x{world.depth} cells x 4 headings "
                                 f"x task variables); at most {MAX_STATES:,} fit a tabular model")
@@ -630,8 +630,3 @@ def _task_cells(task: dict, world) -> dict[str, tuple[int, int]]:
     else:
         names = task.get("places") or list(world.landmarks)
     return {n: world.landmarks[n] for n in names}
-
-
-def _state_count(world, task: dict) -> int:
-    places, goals = make_task(task).resolve(list(world.landmarks))
-    return state_count(world.n_cells, places, goals)

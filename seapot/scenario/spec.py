@@ -231,10 +231,9 @@ class Scenario:
     @property
     def n_states(self) -> int:
         """The target task's state count."""
-        from voxelhome.tasks import make_task, state_count
+        from voxelhome.tasks import task_state_count
 
-        places, goals = make_task(self.task).resolve(list(self.target_world.landmarks))
-        return state_count(self.target_world.n_cells, places, goals)
+        return task_state_count(self.task, self.target_world)
 
     def methods(self, quick: bool = False) -> list[tuple[str, int]]:
         """(method, episodes per run) for every method run: the scenario's, then compared ones.
