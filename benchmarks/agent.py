@@ -12,7 +12,6 @@ Run: python benchmarks/agent.py [--repeats R] [--episodes E]   (timing, then tra
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import os
 import statistics
@@ -225,15 +224,11 @@ class Run:
 def parse_method(text: str) -> tuple[str, dict]:
     """`seapot:explorer=qlearning;n=4` -> ("seapot", {"explorer": "qlearning", "n": 4}).
 
-    `seapot-paper` is SEAPoT as the paper describes it (`SeapotConfig.paper()`).
+    Any registered method: `seapot-paper` is SEAPoT as the paper describes it, `no_subspace`
+    the default without sub-spaces.
     """
     name, _, rest = text.partition(":")
     params = {}
-    if name == "seapot-paper":
-        paper, default = SeapotConfig.paper(), SeapotConfig()
-        name = "seapot"
-        params = {f.name: getattr(paper, f.name) for f in dataclasses.fields(paper)
-                  if getattr(paper, f.name) != getattr(default, f.name)}
     for item in filter(None, rest.split(";")):
         key, _, value = item.partition("=")
         try:

@@ -64,6 +64,10 @@ def register(method: Method) -> None:
 
 for _method in (
     Method("seapot", "SEAPoT (selective exploration)", "seapot.transfer:SeapotConfig", "seapot.transfer:build"),
+    Method("seapot-paper", "SEAPoT as the paper describes it", "seapot.transfer:PaperSeapotConfig",
+           "seapot.transfer:build"),
+    Method("no_subspace", "SEAPoT's target model and planning, no sub-spaces",
+           "seapot.transfer:NoSubspaceConfig", "seapot.transfer:build"),
     Method("rmax", "R-MAX, no transfer", "seapot.rmax:RMaxConfig", "seapot.baselines.no_transfer:build",
            uses_source=False),
     Method("source", "source policy, never adapted", "seapot.baselines.source_policy:SourcePolicyConfig",

@@ -324,5 +324,28 @@ def _detector_settings(config: SeapotConfig, env) -> DetectorSettings | None:
     return dataclasses.replace(settings, **(config.detector or {}))
 
 
+@dataclass(frozen=True)
+class PaperSeapotConfig(SeapotConfig):
+    """The parameters of method `seapot-paper`: `SeapotConfig.paper()` as defaults."""
+
+    composition: str = PAPER["composition"]
+    optimism: str = PAPER["optimism"]
+    potential: str = PAPER["potential"]
+    signals: tuple[str, ...] = PAPER["signals"]
+    active_epsilon: float = PAPER["active_epsilon"]
+    share_dynamics: bool = PAPER["share_dynamics"]
+    m_new: int = PAPER["m_new"]
+
+
+@dataclass(frozen=True)
+class NoSubspaceConfig(SeapotConfig):
+    """The parameters of method `no_subspace`: the default with no change signal, so no
+    sub-space is ever extracted; the target model and planning alone (the attribution arm:
+    what selective exploration adds is the default's figure less this one's)."""
+
+    signals: tuple[str, ...] = ()
+    active_epsilon: float = 0.0
+
+
 def build(env, source, rng, config: SeapotConfig, bus) -> SeapotAgent:
     return SeapotAgent(source, config, rng=rng, bus=bus, env=env)

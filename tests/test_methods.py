@@ -57,4 +57,5 @@ def test_no_import_order_hides_a_method(first):
 
     code = f"import {first}\nfrom seapot.registry import method_names\nprint(','.join(method_names()))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
-    assert set(out.strip().split(",")) == {"seapot", "rmax", "source", "ppr", "rs", "bpr", "dyna-q", "model_transfer"}
+    assert set(out.strip().split(",")) == {"seapot", "seapot-paper", "no_subspace", "rmax", "source", "ppr", "rs", "bpr", "dyna-q",
+                                           "model_transfer"}
