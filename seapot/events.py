@@ -56,7 +56,7 @@ class ChangeDetected(Event):
     kind: ClassVar[str] = "change_detected"
     state: int
     probability: float
-    signal: str  # "bocpd" (sensor changepoint), "model" (unexpected transition), "active"
+    signal: str  # "bocpd" (sensor), "model" (unexpected transition), "active", "again" (met again)
 
     def describe(self, where: Where = str) -> str:
         return f"change detected at {where(self.state)} ({self.signal}, probability {self.probability:.2f})"

@@ -38,8 +38,9 @@ class ExplorerContext:
         bound: the value of an optimistic pair.
         near: the states around the change, where what the source wrote off is looked at again.
         opened: the sub-space was extracted where the sensor saw farther than in the source.
-        learned_rows: "model" (a tried pair's row is the target model's) or "empirical" (only
-            what was seen in the target, as R-MAX learning T' afresh: the paper's variant).
+        learned_rows: "model" (a tried pair's row is the target model's, M' grows from its
+            predictions and ties go to its greedy action) or "empirical" (only what was seen
+            in M', as R-MAX learning T' afresh; ties go to the source policy: the paper's).
         gamma, m, epsilon, alpha: discount, R-MAX's known threshold, the random-action rate of
             the epsilon-greedy explorers, Q-learning's step size.
     """
@@ -115,7 +116,9 @@ class RMaxExplorer(Explorer):
     def act(self, state: int, rng: np.random.Generator) -> int:
         q = self.q[self.sub.to_local(state)]
         best = q.max()
-        prefer = self.ctx.model.greedy(state, int(self.ctx.source_policy[state]))
+        prefer = int(self.ctx.source_policy[state])
+        if self.ctx.learned_rows == "model":
+            prefer = self.ctx.model.greedy(state, prefer)
         if np.isfinite(q[prefer]) and q[prefer] >= best - self.ctx.model.tie:
             return prefer
         top = np.flatnonzero(q >= best - 1e-9)
@@ -139,6 +142,27 @@ class RMaxExplorer(Explorer):
         """No untried pair in the closure could still beat the known detour: optimism adds
         (nearly) nothing to the value where the change was seen."""
         return self.gap <= self.ctx.model.tie
+
+    def local_policy(self) -> dict[int, int]:
+        """The solution of the learned M' ("the agent solves this smaller MDP to obtain a local
+        policy"): the known pairs and the goals' r + Phi (Lemma 3.7), without optimism. With
+        learned rows "empirical" a pair never tried in M' is not in it; a closure state with
+        no tried pair has no local action."""
+        arrays, value0, _ = self._build()
+        rsa = self._plain_rsa.copy()
+        if self.ctx.learned_rows == "empirical":
+            rsa[~self._known] = -np.inf
+        finite = np.isfinite(rsa).any(axis=1)
+        rsa[~finite] = -1e9  # no known pair: a dead end, never chosen by a state that has one
+        plain = planning.PlanningArrays(arrays.succ, self._plain_cont, rsa, arrays.order)
+        value, _ = planning.value_iteration(plain, gamma=self.ctx.gamma, value0=value0)
+        q = planning.q_values(plain, value, self.ctx.gamma)
+        policy = {}
+        for s in self.sub.closure.tolist():
+            i = self.sub.to_local(s)
+            if i is not None and finite[i]:
+                policy[s] = int(q[i].argmax())
+        return policy
 
     def refresh(self) -> None:
         """Build M' from the target model and what was seen, and solve it, with and without
@@ -168,7 +192,7 @@ class RMaxExplorer(Explorer):
         L, A = parent.size, model.n_actions
         arr = model.arrays
         succ_p, cont, rsa = arr.succ[parent].astype(np.int64), arr.cont[parent].copy(), arr.rsa[parent].copy()
-        known = model.known_mask(parent, ctx.m)
+        known = self._known = model.known_mask(parent, ctx.m)
         if ctx.learned_rows == "empirical":
             succ_p, cont, rsa = _empirical(model.experience.seen, parent, succ_p.shape[2], known, succ_p, cont, rsa)
         replaced, bonus = optimism(ctx, parent, ~known)
@@ -196,11 +220,17 @@ class RMaxExplorer(Explorer):
         return planning.PlanningArrays(succ, np.ascontiguousarray(cont), rsa, order), value, hopeful
 
     def _admit_successors(self) -> None:
-        """Make every next state the model now predicts from the closure part of M'."""
+        """Make every next state the model now predicts from the closure part of M' (with
+        empirical rows: every next state seen from the closure)."""
         model, sub = self.ctx.model, self.sub
         closure = np.asarray(sub.closure, dtype=np.int64)
-        succ = model.arrays.succ[closure][:, self.actions]
-        live = model.prob[closure][:, self.actions] > 0
+        if self.ctx.learned_rows == "empirical":
+            seen = model.experience.seen
+            succ = seen.succ[closure][:, self.actions]
+            live = seen.count[closure][:, self.actions] > 0
+        else:
+            succ = model.arrays.succ[closure][:, self.actions]
+            live = model.prob[closure][:, self.actions] > 0
         for t in np.unique(succ[live]).tolist():
             if sub.to_local(t) is None:
                 if model.visited[t]:

@@ -33,7 +33,7 @@ class Region:
 
     sub: Subspace
     explorer: Explorer
-    trigger: str  # the signal that started it: "bocpd", "model" or "active"
+    trigger: str  # what started it: "bocpd", "model", "active" or "again" (a change met again)
     phase: Phase = Phase.EXPLORING
     steps: int = 0  # exploration steps in all
     spell: int = 0  # exploration steps since it was last (re)opened

@@ -43,7 +43,8 @@ _DETECTOR_KEYS = ("run_cap", "confirm", "window", "threshold", "rearm", "prune")
 # Where the paper's SEAPoT differs from the default (`SeapotConfig.paper()`); the ablation in
 # `seapot experiment ablation` switches these back one at a time.
 PAPER = dict(composition="paper", optimism="bound", potential="source_value", signals=("bocpd",),
-             active_epsilon=0.01, share_dynamics=False, m_new=1)
+             active_epsilon=0.1, active_per="cycle", share_dynamics=False, m_new=1, target_model=False,
+             regrow=True)
 
 
 @dataclass(frozen=True)
@@ -64,7 +65,16 @@ class SeapotConfig:
             "source_value" or "manhattan".
         signals: change signals: "bocpd" (sensor changepoints, the paper's) and "model" (a
             transition the target model did not expect).
-        active_epsilon: probability per step of active exploration (section 3.2).
+        active_epsilon: probability of active exploration (section 3.2), drawn per `active_per`.
+        active_per: "step" (every step outside a sub-space) or "cycle" (once per cycle of
+            Algorithm 1, line 3: at an episode's start and after each composed policy).
+        target_model: whether the target model (`seapot.target_model`) informs the
+            sub-spaces: M' grows from its predictions and R-MAX's ties go to its greedy
+            action. False: M' is learned from what was seen in it alone (the paper's).
+        regrow: the paper's remedy for a sub-space too small: when the composed policy comes
+            back to a change it has already left, or meets one where its local policy has no
+            action, the sub-space is extracted again with n one larger (up to `n_max`).
+        n_max: the largest n regrowing reaches.
         gamma: discount.
         m: R-MAX's known threshold (the paper's 1).
         m_new: the known threshold on new ground, states the source never acted in (a removed
@@ -84,6 +94,10 @@ class SeapotConfig:
     potential: str = "target_value"
     signals: tuple[str, ...] = ("bocpd", "model")
     active_epsilon: float = 0.0
+    active_per: str = "step"
+    target_model: bool = True
+    regrow: bool = False
+    n_max: int = 8
     gamma: float = 0.95
     m: int = 1
     m_new: int = 5
@@ -94,10 +108,12 @@ class SeapotConfig:
 
     @classmethod
     def paper(cls, **overrides) -> SeapotConfig:
-        """SEAPoT as the paper describes it: Bayesian change detection only, R-MAX learning the
-        sub-space afresh with classic optimism until a local goal is reached, goals ordered by
-        the source value, the local policy in the sub-space and the source policy elsewhere,
-        and active exploration with a small epsilon (1% of steps)."""
+        """SEAPoT as the paper describes it (docs/paper.md maps each line to the code):
+        Bayesian change detection only; R-MAX learning M' afresh from what was seen in it,
+        with classic optimism, until a local goal is reached; goals ordered by the source
+        value; the solution of the learned M' in the sub-space and the source policy
+        elsewhere; a sub-space extracted again, n one larger, when that policy leads back
+        to a change; active exploration drawn once per cycle with epsilon 0.1."""
         return cls(**{**PAPER, **overrides})
 
     def __post_init__(self) -> None:
@@ -116,6 +132,12 @@ class SeapotConfig:
         need(not unknown, f"unknown change signals {unknown}; signals: {', '.join(SIGNALS)}")
         object.__setattr__(self, "signals", signals)
         need(0.0 <= self.active_epsilon <= 1.0, f"active_epsilon must be in [0, 1], got {self.active_epsilon!r}")
+        need(self.active_per in ("step", "cycle"), f"active_per must be 'step' or 'cycle', got {self.active_per!r}")
+        need(isinstance(self.n_max, int) and self.n_max >= self.n, f"n_max must be an int >= n, got {self.n_max!r}")
+        if not self.target_model:
+            need(self.composition != "planning" and self.potential != "target_value",
+                 "target_model=False needs composition='paper' and a potential other than 'target_value' "
+                 "(both read the target model)")
         need(0.0 < self.gamma < 1.0, f"gamma must be in (0, 1), got {self.gamma!r}")
         need(isinstance(self.m, int) and self.m >= 1, f"m must be an int >= 1, got {self.m!r}")
         need(isinstance(self.m_new, int) and self.m_new >= 1, f"m_new must be an int >= 1, got {self.m_new!r}")
@@ -178,6 +200,8 @@ class SeapotAgent:
         self._mode = "source"
         self.exploration_steps = 0
         self.changes_detected = 0
+        self._cycle = True  # a cycle of Algorithm 1 starts: active exploration may be drawn
+        self._left: set[int] = set()  # solved regions whose closure the agent left this episode
 
     # -- Agent protocol ---------------------------------------------------------------------
     @property
@@ -186,14 +210,21 @@ class SeapotAgent:
 
     def begin_episode(self, state: int, features: np.ndarray, episode: int) -> None:
         self.episode, self.t, self.current = episode, 0, None
+        self._cycle = True
+        self._left.clear()
         self.monitor.watch(state, features)
 
     def act(self, state: int) -> int:
         """Algorithm 1: explore in a sub-space being explored, else follow pi^T."""
+        cfg = self.config
         region = self._exploring_at(state)
-        if region is None and self.config.active_epsilon > 0 and self.rng.random() < self.config.active_epsilon:
-            self.bus.emit(ChangeDetected(self.episode, self.t, int(state), self.config.active_epsilon, "active"))
-            region = self._extract(int(state), "active")
+        if region is None and cfg.active_epsilon > 0 and (cfg.active_per == "step" or self._cycle):
+            self._cycle = False
+            if self.rng.random() < cfg.active_epsilon:  # line 3: "with probability epsilon explore target"
+                self.bus.emit(ChangeDetected(self.episode, self.t, int(state), cfg.active_epsilon, "active"))
+                region = self._extract(int(state), "active")
+        if region is None and cfg.regrow and state in self.monitor.changed:
+            region = self._regrow(int(state))
         self.current = region
         if region is not None:
             self._mode = "explore"
@@ -206,6 +237,9 @@ class SeapotAgent:
                 features: np.ndarray, done: bool) -> None:
         s, a, s2 = int(state), int(action), int(next_state)
         self.t += 1
+        if self.config.regrow:
+            self._left.update(r.id for r in self.regions
+                              if r.phase is Phase.SOLVED and s in r.sub and s2 not in r.sub)
         verdict = self.model.observe(s, a, float(reward), s2, bool(done))
         if self.current is not None:
             self._explore_step(self.current, s, a, float(reward), s2, bool(done))
@@ -244,10 +278,34 @@ class SeapotAgent:
             self._open_stale = False
         return self._open
 
-    def _extract(self, state: int, trigger: str, opened: bool = False) -> Region:
+    def _regrow(self, state: int) -> Region | None:
+        """The paper's remedy (section 3.2): "the sub-space policy leads to a state that is still
+        blocked, requiring multiple iterations of extracting and solving the sub-space".
+
+        At a state where a change was seen, the latest solved sub-space holding it failed if
+        the agent left its closure this episode and came back (the local policy handed it to a
+        source policy that leads back into the change), or if this is where it was extracted
+        and its local policy has no action here. Then it is extracted again here, n one larger
+        (section 8: adaptive n); at `n_max`, the same sub-space is explored again.
+        """
+        holder = next((r for r in reversed(self.regions) if state in r.sub and r.phase is not Phase.MERGED), None)
+        if holder is None or holder.exploring:
+            return None
+        if holder.id not in self._left and not (state == holder.sub.state and state not in holder.policy):
+            return None
+        self._left.discard(holder.id)
+        self.bus.emit(ChangeDetected(self.episode, self.t, state, 1.0, "again"))
+        if holder.sub.n >= self.config.n_max:
+            holder.reopen()
+            self._open_stale = True
+            return holder
+        return self._extract(state, "again", n=holder.sub.n + 1)
+
+    def _extract(self, state: int, trigger: str, opened: bool = False, n: int | None = None) -> Region:
         """Extract the sub-space MDP at `state` and start exploring it (Algorithm 1, lines 6-7)."""
         cfg = self.config
-        sub = extract_subspace(self.reach, state, cfg.n, self.actions, self.potential, len(self.regions),
+        n = cfg.n if n is None else n
+        sub = extract_subspace(self.reach, state, n, self.actions, self.potential, len(self.regions),
                                exits=self.exits)
         if state not in sub:
             sub.add_state(state)
@@ -259,7 +317,7 @@ class SeapotAgent:
             edge = frontier(self.reach, members, self.actions)
             phi = np.asarray(self.potential(edge), dtype=np.float64) if edge.size else np.zeros(0)
             order = np.argsort(-phi, kind="stable")
-            sub = Subspace(sub.id, state, cfg.n, members, edge, edge[order], phi[order], sub.actions)
+            sub = Subspace(sub.id, state, n, members, edge, edge[order], phi[order], sub.actions)
             for r in merged:
                 r.retire()
         self._open_stale = True
@@ -267,14 +325,14 @@ class SeapotAgent:
         ctx = ExplorerContext(
             self.model, self.source_policy, self.potential,
             optimism="bound" if trigger == "active" else cfg.optimism, bound=bound,
-            learned_rows="empirical" if cfg.composition == "paper" else "model", opened=opened,
+            learned_rows="model" if cfg.target_model else "empirical", opened=opened,
             near=closure(self.reach, state, 1, self.actions),
             gamma=cfg.gamma, m=cfg.m, epsilon=cfg.explore_epsilon)
         region = Region(sub, make_explorer(cfg.explorer, sub, ctx), trigger)
         self.regions.append(region)
         if self.bus.active:
             self.bus.emit(SubspaceExtracted(
-                self.episode, self.t, sub.id, state, cfg.n, tuple(sub.closure.tolist()),
+                self.episode, self.t, sub.id, state, sub.n, tuple(sub.closure.tolist()),
                 tuple(sub.frontier.tolist()), tuple(sub.local_goals.tolist()), tuple(sub.potentials.tolist())))
         return region
 
@@ -292,6 +350,7 @@ class SeapotAgent:
         """Exploration is over: the local policy is solved and composed (Algorithm 1, line 8)."""
         policy = region.solve()
         self._open_stale = True
+        self._cycle = True  # line 8 done: the next cycle of Algorithm 1 begins
         if self.bus.active:
             self.bus.emit(LocalPolicySolved(self.episode, self.t, region.id, int(goal), region.spell,
                                             tuple(sorted(policy.items()))))
@@ -333,8 +392,11 @@ class PaperSeapotConfig(SeapotConfig):
     potential: str = PAPER["potential"]
     signals: tuple[str, ...] = PAPER["signals"]
     active_epsilon: float = PAPER["active_epsilon"]
+    active_per: str = PAPER["active_per"]
     share_dynamics: bool = PAPER["share_dynamics"]
     m_new: int = PAPER["m_new"]
+    target_model: bool = PAPER["target_model"]
+    regrow: bool = PAPER["regrow"]
 
 
 @dataclass(frozen=True)

@@ -131,7 +131,7 @@ def test_ablation_table_has_every_variant_and_the_subspaces_each_signal_started(
     out = claim.analyse(data)
     rows = [line for line in out["table"] if line.startswith("| ")][1:]
     assert [r.split(" | ")[0][2:] for r in rows] == labels  # paper, each extension, each leave-one-out, default
-    assert rows[0].endswith("| 6.0 / 0.0 / 30.0 |") and rows[-1].endswith("| 0.0 / 0.0 / 0.0 |")
+    assert rows[0].endswith("| 6.0 / 0.0 / 30.0 / 0.0 |") and rows[-1].endswith("| 0.0 / 0.0 / 0.0 / 0.0 |")
     assert out["verdict"] == "measured" and "-399.9 per episode" in out["summary"]
 
 

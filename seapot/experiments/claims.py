@@ -537,20 +537,32 @@ def _params(d: dict[str, Any]) -> tuple[tuple[str, Any], ...]:
 # SEAPoT as the paper describes it, then each choice beyond the paper switched on alone (the
 # default's value of one field of `seapot.transfer.PAPER`), then the default without each of
 # them (that field at the paper's value), then the default (all of them).
-_EXTENSIONS = (  # (the paper plus it, the default without it, the default's values)
+_EXTENSIONS = (  # (the paper plus it, the default without it, the default's values[, the paper's values])
     ("+ model change signal", "default, Bayesian signal only", {"signals": ("bocpd", "model")}),
-    ("+ planning composition", "default, the paper's composition", {"composition": "planning"}),
+    ("+ target model in the sub-spaces", "default, sub-spaces learned afresh", {"target_model": True},
+     {"target_model": False, "composition": "paper", "potential": "source_value"}),
+    ("+ planning composition", "default, the paper's composition", {"composition": "planning", "target_model": True},
+     {"composition": "paper"}),
     ("+ model optimism", "default, classic R-MAX optimism", {"optimism": "model"}),
-    ("+ target-value potential", "default, source-value potential", {"potential": "target_value"}),
-    ("+ no active exploration", "default, active exploration 1%", {"active_epsilon": 0.0}),
+    ("+ target-value potential", "default, source-value potential", {"potential": "target_value", "target_model": True},
+     {"potential": "source_value"}),
+    ("+ no active exploration", "default, active exploration 10% a cycle", {"active_epsilon": 0.0, "active_per": "step"}),
+    ("+ no regrowing", "default, sub-spaces regrown", {"regrow": False}),
     ("+ shared task slices", "default, task slices apart", {"share_dynamics": True}),
     ("+ m_new = 5", "default, m_new = 1", {"m_new": 5}),
 )
+
+
+def _paper_values(ext: tuple) -> dict[str, Any]:
+    """The paper's values of an extension's fields (given where the fields hang together)."""
+    return ext[3] if len(ext) > 3 else {k: PAPER[k] for k in ext[2]}
+
+
 SEAPOT_PAPER = MethodSpec("SEAPoT as in the paper", "seapot", _params(PAPER))
-ABLATION = (SEAPOT_PAPER, *(MethodSpec(plus, "seapot", _params({**PAPER, **change})) for plus, _, change in _EXTENSIONS),
-            *(MethodSpec(minus, "seapot", _params({k: PAPER[k] for k in change})) for _, minus, change in _EXTENSIONS),
+ABLATION = (SEAPOT_PAPER, *(MethodSpec(e[0], "seapot", _params({**PAPER, **e[2]})) for e in _EXTENSIONS),
+            *(MethodSpec(e[1], "seapot", _params(_paper_values(e))) for e in _EXTENSIONS),
             MethodSpec("SEAPoT (default)", "seapot"))
-SIGNAL_NAMES = ("bocpd", "model", "active")
+SIGNAL_NAMES = ("bocpd", "model", "active", "again")
 
 
 def _ablation_arms(envs: tuple[str, ...]) -> list[Arm]:
