@@ -1,0 +1,133 @@
+"""SEAPoT as the paper describes it (`SeapotConfig.paper()`, method `seapot-paper`): each of
+the readings docs/paper.md gives, pinned by a run that goes wrong without it."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import voxelhome  # noqa: F401
+from seapot.driver import Driver
+from seapot.events import EventBus, EventRecorder
+from seapot.exceptions import ConfigError
+from seapot.registry import make_agent, parse_params
+from seapot.source import SourceKnowledge
+from seapot.target_model import TargetModel
+from seapot.transfer import NoSubspaceConfig, PaperSeapotConfig, SeapotAgent, SeapotConfig
+
+STUDY = {"kind": "navigate", "goal": "study"}
+
+
+def _doorway_case():
+    """The household, navigate to the study from (2, 7, east), the doorway (4, 6) shut."""
+    kwargs = {"house": "household", "task": STUDY, "start": (2, 7, 1)}
+    source = SourceKnowledge.from_model(gym.make("voxelhome/House-v0", **kwargs), np.random.default_rng(0))
+    target = gym.make("voxelhome/House-v0", **kwargs)
+    target.unwrapped.world.place(4, 6)
+    return source, target
+
+
+def _run(config: SeapotConfig, episodes: int, seed: int = 0, case=_doorway_case):
+    source, env = case()
+    bus, rec = EventBus(), EventRecorder()
+    bus.subscribe(rec)
+    agent = SeapotAgent(source, config=config, rng=np.random.default_rng(seed), bus=bus, env=env)
+    driver = Driver(env, agent, bus=bus, seed=seed)
+    returns = [driver.run_episode()[0] for _ in range(episodes)]
+    return returns, rec, agent
+
+
+def test_the_registered_methods_are_the_configs():
+    fields = dataclasses.asdict
+    assert fields(PaperSeapotConfig()) == fields(SeapotConfig.paper())
+    assert fields(parse_params("seapot-paper", {"n": 4})) == fields(SeapotConfig.paper(n=4))
+    assert fields(parse_params("no_subspace", {})) == fields(SeapotConfig(signals=()))
+    assert NoSubspaceConfig().active_epsilon == 0.0
+    with pytest.raises(ConfigError, match="target_model=False needs composition='paper'"):
+        SeapotConfig(target_model=False)
+    with pytest.raises(ConfigError, match="active_per must be"):
+        SeapotConfig(active_per="episode")
+
+
+def test_no_subspace_never_extracts_one_but_learns_the_change():
+    returns, rec, agent = _run(NoSubspaceConfig(), episodes=3)
+    assert not agent.regions and not rec.of("subspace_extracted")
+    assert returns[-1] > -100  # patching and planning alone get round the shut doorway
+
+
+def test_the_local_policy_is_the_solved_learned_subspace():
+    # "The agent solves this smaller MDP to obtain a local policy": in the learned M' only the
+    # pairs tried are known, so the local policy never picks an action it never tried there
+    # (R-MAX's optimistic argmax would: untried pairs are worth the bound).
+    _, rec, agent = _run(SeapotConfig.paper(active_epsilon=0.0), episodes=2)
+    solved = [r for r in agent.regions if r.policy]
+    assert solved
+    seen = agent.model.experience.seen
+    for region in solved:
+        for s, a in region.policy.items():
+            assert seen.total[s, a] >= 1, f"local action {a} at {s} was never tried"
+
+
+def test_active_exploration_is_drawn_once_per_cycle():
+    # Algorithm 1, line 3: one draw per cycle (an episode's start, then after each composed
+    # policy), however long the cycle; per step it would fire at nearly every step.
+    kwargs = {"house": "household", "task": STUDY, "start": (2, 7, 1)}
+    source = SourceKnowledge.from_model(gym.make("voxelhome/House-v0", **kwargs), np.random.default_rng(0))
+    counts = {}
+    for per in ("cycle", "step"):
+        env = gym.make("voxelhome/House-v0", **kwargs)  # nothing changed
+        bus, rec = EventBus(), EventRecorder()
+        bus.subscribe(rec)
+        agent = SeapotAgent(source, SeapotConfig.paper(active_epsilon=0.3, active_per=per),
+                            rng=np.random.default_rng(0), bus=bus, env=env)
+        driver = Driver(env, agent, bus=bus, seed=0)
+        for _ in range(3):
+            driver.run_episode()
+        active = [e for e in rec.of("change_detected") if e.signal == "active"]
+        solved = rec.of("local_policy_solved")
+        counts[per] = len(active)
+        if per == "cycle":
+            assert 1 <= len(active) <= 3 + len(solved)
+    assert counts["step"] > 2 * counts["cycle"], counts
+
+
+def test_a_change_met_again_regrows_the_subspace():
+    # The paper's remedy: the local policy hands the agent to a source policy that leads back
+    # into the shut doorway; meeting it again extracts a larger sub-space there.
+    _, rec, agent = _run(SeapotConfig.paper(active_epsilon=0.0), episodes=1)
+    again = [e for e in rec.of("change_detected") if e.signal == "again"]
+    sizes = [e.n for e in rec.of("subspace_extracted")]
+    assert again, "the change was met again"
+    assert max(sizes) > 3, f"n grew from 3: {sizes}"
+    _, rec, _ = _run(SeapotConfig.paper(active_epsilon=0.0, regrow=False), episodes=1)
+    assert max(e.n for e in rec.of("subspace_extracted")) == 3
+
+
+def test_the_paper_variant_reads_nothing_of_the_target_model(monkeypatch):
+    # With target_model=False the model may hold anything: the run is the same.
+    config = SeapotConfig.paper()
+    baseline, _, _ = _run(config, episodes=2, seed=3)
+
+    def scrambled_init(self, *args, **kwargs):
+        original_init(self, *args, **kwargs)
+        noise = np.random.default_rng(9)
+        self.arrays.rsa[:] = noise.normal(0, 50, self.arrays.rsa.shape)
+        self.value[:] = noise.normal(0, 50, self.value.shape)
+
+    def refuse(self, *args, **kwargs):
+        raise AssertionError("the paper's variant asked the target model for a greedy action")
+
+    original_init = TargetModel.__init__
+    monkeypatch.setattr(TargetModel, "__init__", scrambled_init)
+    monkeypatch.setattr(TargetModel, "greedy", refuse)
+    scrambled, _, _ = _run(config, episodes=2, seed=3)
+    assert scrambled == baseline
+
+
+def test_seapot_paper_is_one_make_agent_call():
+    source, env = _doorway_case()
+    agent = make_agent("seapot-paper", env, source=source, seed=0)
+    assert dataclasses.asdict(agent.config) == dataclasses.asdict(SeapotConfig.paper())
