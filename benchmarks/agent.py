@@ -12,6 +12,7 @@ Run: python benchmarks/agent.py [--repeats R] [--episodes E]   (timing, then tra
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import statistics
@@ -124,8 +125,23 @@ TWO_ROOMS = House(
     ],
     landmarks={"1": "goal"},
 )
+# The two rooms with the far doorway walled up: the target shuts the near one and opens the
+# wall at (6, 7), a passage the source never had, 5 cells from the change (outside its closure).
+TWO_ROOMS_WALLED = dataclasses.replace(
+    TWO_ROOMS, name="two_rooms_walled",
+    description="Two rooms joined by one doorway at (6, 2); (6, 7) is wall.",
+    plan=[row if i != 7 else row[:6] + "#" + row[7:] for i, row in enumerate(TWO_ROOMS.plan)])
+# The two rooms joined only at the far doorway (6, 7): from (2, 2) the way round is long. The
+# target opens the wall at (6, 3), beside the source's path but never in its sensor's view.
+TWO_ROOMS_FAR = dataclasses.replace(
+    TWO_ROOMS, name="two_rooms_far", description="Two rooms joined by one doorway at (6, 7).",
+    plan=[row if i != 2 else row[:6] + "#" + row[7:] for i, row in enumerate(TWO_ROOMS.plan)])
 FROZEN_SOURCE = ["SFFF", "FHFH", "FFFH", "HFFG"]  # FrozenLake's own 4x4 map
 FROZEN_TARGET = ["SFFF", "FHFH", "FHFH", "FFFG"]  # a hole on the source's way, one filled in
+FROZEN8_SOURCE = ["SFFFFFFF", "FFFFFFFF", "FFFHFFFF", "FFFFFHFF", "FFFHFFFF", "FHHFFFHF", "FHFFHFHF", "FFFHFFFG"]
+# A hole at (3, 6), the fourth most visited cell of the source's optimal policy (its success
+# there falls from 0.739 to 0.105; the target's optimum is 0.816).
+FROZEN8_TARGET = [row if i != 3 else "FFFFFHHF" for i, row in enumerate(FROZEN8_SOURCE)]
 
 
 @dataclass(frozen=True)
@@ -138,11 +154,16 @@ class Case:
     cells: tuple[tuple[int, int], ...] = ()
     block: str = "obstacle"
     target_kwargs: dict = field(default_factory=dict)
+    cleared: tuple[tuple[int, int], ...] = ()  # emptied in the target (walls opened)
+    source_cells: tuple[tuple[int, int], ...] = ()  # blocked in the source only (taken away)
 
     def make(self, target: bool = True):
         env = gym.make(self.env_id, **{**self.kwargs, **(self.target_kwargs if target else {})})
-        for x, y in self.cells if target else ():
-            env.unwrapped.world.place(x, y, self.block)
+        world = getattr(env.unwrapped, "world", None)
+        for x, y in self.cleared if target else ():
+            world.remove(x, y)
+        for x, y in self.cells if target else self.source_cells:
+            world.place(x, y, self.block)
         return env
 
     def source(self) -> SourceKnowledge:
@@ -176,10 +197,48 @@ def sofa_case() -> Case:
 
 
 def frozenlake_cases() -> list[Case]:
-    """Table (c): a peer env without sensors, deterministic and slippery."""
+    """Table (c): a peer env without sensors, deterministic and slippery, and the 8x8 lake."""
     return [Case(f"FrozenLake-v1 4x4, {'slippery' if slip else 'not slippery'}", "FrozenLake-v1",
                  {"desc": FROZEN_SOURCE, "is_slippery": slip}, target_kwargs={"desc": FROZEN_TARGET})
-            for slip in (False, True)]
+            for slip in (False, True)] + [
+        Case("FrozenLake-v1 8x8, slippery, a hole at (3, 6) on the source's way", "FrozenLake-v1",
+             {"desc": FROZEN8_SOURCE, "is_slippery": True}, target_kwargs={"desc": FROZEN8_TARGET})]
+
+
+def removed_case() -> Case:
+    """Table (d): the household sofa of (b) in the source, taken away in the target: a shortcut."""
+    sofa = sofa_case()
+    return Case("household pick-and-place, the sofa of (b) taken away", "voxelhome/Household-v0", {},
+                block=sofa.block, source_cells=sofa.cells)
+
+
+def renovated_case() -> Case:
+    """Table (e): claim 5's renovated T2 (taxi navigation to blue: walls opened, furniture added)."""
+    from seapot.experiments.claims import TASKS
+
+    t2 = TASKS[2]
+    return Case("taxi navigate to blue, renovated T2: " + t2.description, "voxelhome/House-v0",
+                {"house": "taxi", "task": {"kind": "navigate", "goal": "blue"}}, t2.cells, t2.block,
+                cleared=t2.cleared)
+
+
+def opened_cases() -> list[Case]:
+    """Table (f): a passage shut while another opens where the source had a wall, outside the
+    change's closure: the patched model says the goal cannot be reached."""
+    nav = {"kind": "navigate", "goal": "goal"}
+    return [Case("two rooms, navigate from (2, 2, east): the doorway (6, 2) shut, the wall (6, 7) opened",
+                 "voxelhome/House-v0", {"house": TWO_ROOMS_WALLED, "task": nav, "start": (2, 2, 1)}, ((6, 2),),
+                 cleared=((6, 7),)),
+            Case("household, navigate to the study from (2, 7, east): doorway (4, 6) shut, wall (4, 9) opened",
+                 "voxelhome/House-v0", {"house": "household", "task": {"kind": "navigate", "goal": "study"},
+                                        "start": (2, 7, 1)}, ((4, 6),), cleared=((4, 9),))]
+
+
+def hidden_case() -> Case:
+    """Table (g): a shortcut opened out of the sensor's sight: only active exploration finds it."""
+    return Case("two rooms joined at (6, 7), navigate from (2, 2, east); the wall (6, 3) opened",
+                "voxelhome/House-v0", {"house": TWO_ROOMS_FAR, "task": {"kind": "navigate", "goal": "goal"},
+                                       "start": (2, 2, 1)}, cleared=((6, 3),))
 
 
 @dataclass
