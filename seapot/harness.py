@@ -310,7 +310,7 @@ class Collector:
             r.successes.append(bool(e.success))
         elif kind == "change_detected":
             self.signal = e.signal
-            if e.signal not in ("active", "again"):  # not a change of the world
+            if e.signal not in ("active", "again", "short"):  # not a change of the world
                 x, y = (int(v) for v in self.env.state_cells(np.array([e.state]))[0])
                 r.changes.append({"t": self.t + 1, "episode": e.episode, "state": int(e.state), "cell": (x, y),
                                   "signal": e.signal})

@@ -126,6 +126,7 @@ class TargetModel:
         self.arrays = planning.PlanningArrays(self.src_succ.copy(), cont, rsa, np.arange(S, dtype=np.int32))
         self.prob = self.src_prob.copy()
         self.patched = np.zeros((S, A), bool)
+        self.hoped = np.zeros((S, A), bool)  # pairs the source saw stay put, hoped open (`hope`)
         self._patched_slots = np.zeros((S, A), np.int32)
         self.arrive_done = np.full(S, -1, np.int8)  # -1: as the source says
         self.arrive_delta = np.zeros(S)
@@ -148,6 +149,8 @@ class TargetModel:
     def observe(self, s: int, a: int, r: float, s2: int, done: bool) -> Verdict:
         """Count a transition, patch what it contradicts, replan; returns its verdict."""
         verdict, k = self.verdict(s, a, r, s2, done)
+        if self.hoped[s, a] and (s2 == s or verdict == Verdict.NEW_SUCCESSOR):
+            self._settle_hope(s, a, still_blocked=s2 == s)
         if verdict == Verdict.NEW_SUCCESSOR and not self.patched[s, a] and self.visited[s]:
             # The pair's first contradiction: what was seen of it before the change is stale
             # (a doorway walked through before the block was put there).
@@ -222,6 +225,46 @@ class TargetModel:
         if undone:
             self.sweeper.run(self.arrays, self.value, self.pinned, self.edges.lists, self.gamma)
         return undone
+
+    def hope(self, states: np.ndarray, a: int, targets: np.ndarray) -> list[int]:
+        """Hope that (x, a), which the source saw stay put, now leads to `targets[i]` instead
+        (a wall or furniture gone): its staying outcome's share goes there until tried. In
+        every task slice the pair stands for. Returns the states hoped (patched pairs, and
+        pairs whose likeliest source outcome is not staying put, are left alone)."""
+        done = []
+        for x, t in zip(np.asarray(states, dtype=np.int64).tolist(), np.asarray(targets, dtype=np.int64).tolist()):
+            k = _slot_of(self.src_succ, self.src_prob, x, a, x)
+            if t < 0 or k < 0 or self.src_prob[x, a, k] < 0.5 or not self.visited[x]:
+                continue
+            for y, u in zip(*self.experience.slices.copies(x, a, x)):
+                y, u = int(y), int(t - x + u)  # the same pose step in y's slice
+                if self.patched[y, a] or self.hoped[y, a]:
+                    continue
+                self.arrays.succ[y, a, k] = u
+                self.edges.add(u, y * self.n_actions + a, k)
+                self.hoped[y, a] = True
+                self.sweeper.push(y)
+            done.append(x)
+        if done:
+            self.sweeper.run(self.arrays, self.value, self.pinned, self.edges.lists, self.gamma)
+        return done
+
+    def unhope(self, s: int, a: int) -> None:
+        """(s, a) is not hoped open any more: its source row back, in every slice."""
+        self._settle_hope(s, a, still_blocked=True)
+        self.sweeper.run(self.arrays, self.value, self.pinned, self.edges.lists, self.gamma)
+
+    def _settle_hope(self, s: int, a: int, still_blocked: bool) -> None:
+        for y in self.experience.slices.copies(s, a, s)[0].tolist():
+            if not self.hoped[y, a]:
+                continue
+            self.hoped[y, a] = False
+            if still_blocked and not self.patched[y, a]:
+                K = self.src_succ.shape[2]
+                self.arrays.succ[y, a, :K] = self.src_succ[y, a]
+                self.arrays.succ[y, a, K:], self.arrays.cont[y, a, K:] = 0, 0.0
+                self._reread(y, a)
+                self.sweeper.push(y)
 
     def _arrive(self, t: int, done: bool, delta: float) -> None:
         """Arriving at `t` now ends (or not) and pays `delta` more: re-read every row into it.

@@ -37,14 +37,15 @@ from seapot.explorers import EXPLORERS, ExplorerContext, make_explorer
 from seapot.potentials import POTENTIALS, make_potential
 from seapot.region import Phase, Region
 from seapot.subspace import Reachability, Subspace, closure, extract_subspace, frontier
-from seapot.target_model import TargetModel
+from seapot.target_model import TargetModel, Verdict
+from seapot.widening import Widening
 
 _DETECTOR_KEYS = ("run_cap", "confirm", "window", "threshold", "rearm", "prune")
 # Where the paper's SEAPoT differs from the default (`SeapotConfig.paper()`); the ablation in
 # `seapot experiment ablation` switches these back one at a time.
 PAPER = dict(composition="paper", optimism="bound", potential="source_value", signals=("bocpd",),
              active_epsilon=0.1, active_per="cycle", share_dynamics=False, m_new=1, target_model=False,
-             regrow=True)
+             regrow=True, widen=None)
 
 
 @dataclass(frozen=True)
@@ -74,7 +75,12 @@ class SeapotConfig:
         regrow: the paper's remedy for a sub-space too small: when the composed policy comes
             back to a change it has already left, or meets one where its local policy has no
             action, the sub-space is extracted again with n one larger (up to `n_max`).
-        n_max: the largest n regrowing reaches.
+        n_max: the largest n regrowing and widening reach.
+        widen: when the target model's value at a state falls more than this fraction of the
+            source value's span below the source value there, the knowledge is not enough:
+            pairs the source saw stay put are hoped open, ring by ring (`seapot.widening`);
+            None: never. Needs the env's `successor_if_open`. It also makes active
+            exploration one ring of hopes around the state, instead of an R-MAX sub-space.
         gamma: discount.
         m: R-MAX's known threshold (the paper's 1).
         m_new: the known threshold on new ground, states the source never acted in (a removed
@@ -98,6 +104,7 @@ class SeapotConfig:
     target_model: bool = True
     regrow: bool = False
     n_max: int = 8
+    widen: float | None = 0.75
     gamma: float = 0.95
     m: int = 1
     m_new: int = 5
@@ -134,6 +141,8 @@ class SeapotConfig:
         need(0.0 <= self.active_epsilon <= 1.0, f"active_epsilon must be in [0, 1], got {self.active_epsilon!r}")
         need(self.active_per in ("step", "cycle"), f"active_per must be 'step' or 'cycle', got {self.active_per!r}")
         need(isinstance(self.n_max, int) and self.n_max >= self.n, f"n_max must be an int >= n, got {self.n_max!r}")
+        need(self.widen is None or (isinstance(self.widen, (int, float)) and self.widen > 0),
+             f"widen must be a positive fraction or None, got {self.widen!r}")
         if not self.target_model:
             need(self.composition != "planning" and self.potential != "target_value",
                  "target_model=False needs composition='paper' and a potential other than 'target_value' "
@@ -200,6 +209,11 @@ class SeapotAgent:
         self._mode = "source"
         self.exploration_steps = 0
         self.changes_detected = 0
+        opens = getattr(base_env, "successor_if_open", None)
+        self.widening = None
+        if config.widen is not None and config.target_model and opens is not None:
+            self.widening = Widening(self.model, self.reach, self.source_value, self.actions, opens,
+                                     loss=config.widen, n=config.n, n_max=config.n_max)
         self._cycle = True  # a cycle of Algorithm 1 starts: active exploration may be drawn
         self._left: set[int] = set()  # solved regions whose closure the agent left this episode
 
@@ -213,6 +227,7 @@ class SeapotAgent:
         self._cycle = True
         self._left.clear()
         self.monitor.watch(state, features)
+        self._check_short(int(state))
 
     def act(self, state: int) -> int:
         """Algorithm 1: explore in a sub-space being explored, else follow pi^T."""
@@ -222,7 +237,10 @@ class SeapotAgent:
             self._cycle = False
             if self.rng.random() < cfg.active_epsilon:  # line 3: "with probability epsilon explore target"
                 self.bus.emit(ChangeDetected(self.episode, self.t, int(state), cfg.active_epsilon, "active"))
-                region = self._extract(int(state), "active")
+                if self.widening is None:
+                    region = self._extract(int(state), "active")
+                elif self.widening.centre is None:
+                    self.widening.start(int(state), forced=True)
         if region is None and cfg.regrow and state in self.monitor.changed:
             region = self._regrow(int(state))
         self.current = region
@@ -241,6 +259,10 @@ class SeapotAgent:
             self._left.update(r.id for r in self.regions
                               if r.phase is Phase.SOLVED and s in r.sub and s2 not in r.sub)
         verdict = self.model.observe(s, a, float(reward), s2, bool(done))
+        if self.widening is not None:
+            self.widening.observe(s, a, s2)
+            if verdict != Verdict.EXPECTED and not done:
+                self._check_short(s2)
         if self.current is not None:
             self._explore_step(self.current, s, a, float(reward), s2, bool(done))
         change = self.monitor.check(s, a, s2, bool(done), features, verdict)
@@ -277,6 +299,11 @@ class SeapotAgent:
             self._open = [r for r in self.regions if r.exploring]
             self._open_stale = False
         return self._open
+
+    def _check_short(self, state: int) -> None:
+        """Start widening where the model's value fell far short of the source's."""
+        if self.widening is not None and self.widening.check(state):
+            self.bus.emit(ChangeDetected(self.episode, self.t, state, float(self.config.widen), "short"))
 
     def _regrow(self, state: int) -> Region | None:
         """The paper's remedy (section 3.2): "the sub-space policy leads to a state that is still
@@ -397,16 +424,18 @@ class PaperSeapotConfig(SeapotConfig):
     m_new: int = PAPER["m_new"]
     target_model: bool = PAPER["target_model"]
     regrow: bool = PAPER["regrow"]
+    widen: float | None = PAPER["widen"]
 
 
 @dataclass(frozen=True)
 class NoSubspaceConfig(SeapotConfig):
-    """The parameters of method `no_subspace`: the default with no change signal, so no
-    sub-space is ever extracted; the target model and planning alone (the attribution arm:
+    """The parameters of method `no_subspace`: the default with no change signal and no
+    widening, so no sub-space is ever extracted; the target model and planning alone (the attribution arm:
     what selective exploration adds is the default's figure less this one's)."""
 
     signals: tuple[str, ...] = ()
     active_epsilon: float = 0.0
+    widen: float | None = None
 
 
 def build(env, source, rng, config: SeapotConfig, bus) -> SeapotAgent:

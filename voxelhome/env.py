@@ -364,6 +364,22 @@ class VoxelHomeEnv(gym.Env):
         cell, heading, _, _ = self.decode(np.asarray(states, dtype=np.int64))
         return np.asarray(self._dist)[cell * 4 + heading]
 
+    def successor_if_open(self, states: np.ndarray, action: int) -> np.ndarray:
+        """Where `action` would lead from each of `states` if the cell ahead were free: for
+        forward, the cell ahead with the same heading and task (-1 outside the house); -1 for
+        every other action. Part of the env contract (docs/envs.md): it lets an agent hope
+        that a wall or furniture the source ran into is gone, and plan to try it."""
+        states = np.asarray(states, dtype=np.int64)
+        out = np.full(states.shape, -1, np.int64)
+        if action != int(Actions.FORWARD):
+            return out
+        W, H = self.world.width, self.world.depth
+        cell, h, p, d = self.decode(states)
+        x, y = cell % W + np.asarray(HEADING_DX)[h], cell // W + np.asarray(HEADING_DY)[h]
+        inside = (x >= 0) & (x < W) & (y >= 0) & (y < H)
+        ahead = self.encode(np.where(inside, y * W + x, 0), h, p, d)
+        return np.where(inside, ahead, -1)
+
     def successors(self, state: int) -> list[np.ndarray]:
         """For each action, the distinct states reachable from `state` in the current world."""
         t = self.transition_table()

@@ -562,7 +562,7 @@ SEAPOT_PAPER = MethodSpec("SEAPoT as in the paper", "seapot", _params(PAPER))
 ABLATION = (SEAPOT_PAPER, *(MethodSpec(e[0], "seapot", _params({**PAPER, **e[2]})) for e in _EXTENSIONS),
             *(MethodSpec(e[1], "seapot", _params(_paper_values(e))) for e in _EXTENSIONS),
             MethodSpec("SEAPoT (default)", "seapot"))
-SIGNAL_NAMES = ("bocpd", "model", "active", "again")
+SIGNAL_NAMES = ("bocpd", "model", "active", "again")  # "short" starts no sub-space
 
 
 def _ablation_arms(envs: tuple[str, ...]) -> list[Arm]:
