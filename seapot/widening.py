@@ -121,9 +121,10 @@ class Widening:
 
     def _beyond(self, states: np.ndarray, a: int) -> np.ndarray:
         """Where a hoped pair would lead: the state ahead if the source stood there, else (a wall
-        one block thick) the state one further, if the source stood there; -1 otherwise. So a
-        hope is worth what lies on the other side, and a wall with nothing behind it (the
-        house's outer wall) is never hoped."""
+        one block thick) the state one further if the source stood there, else the state
+        ahead as new ground (valued optimistically) if there is anything beyond it; -1
+        otherwise. So a hope is worth what lies on the other side, and a wall with nothing
+        behind it (the house's outer wall) is never hoped."""
         visited = self.model.visited
         t = np.asarray(self.successor_if_open(states, a), dtype=np.int64)
         ok = t >= 0
@@ -132,7 +133,8 @@ class Widening:
             through[ok] = np.asarray(self.successor_if_open(t[ok], a), dtype=np.int64)
         standing = ok & visited[np.maximum(t, 0)]
         past = ok & ~standing & (through >= 0) & visited[np.maximum(through, 0)]
-        return np.where(standing, t, np.where(past, through, -1))
+        inner = ok & ~standing & ~past & (through >= 0)
+        return np.where(standing | inner, t, np.where(past, through, -1))
 
     def _ring(self) -> bool:
         """Hope the untried ruled-out pairs of the closure; grow n until some are found."""
