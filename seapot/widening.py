@@ -40,6 +40,10 @@ class Widening:
         successor_if_open: the env's `successor_if_open` (where a ruled-out move would go).
         loss: the shortfall, as a fraction of V_S's span, that says the knowledge is not enough.
         n, n_max: the first ring's closure size, and the largest.
+        grow: the next ring is drawn when, even with the hopes left, the value where the agent
+            stands is short by more than this fraction of the span (0.25: the two-rooms
+            opening of benchmarks/agent.py is found in a first episode of -43 on average over
+            6 seeds, against -93 waiting on `patience` alone).
         patience: steps without a hope tried after which the hopes left are taken as not
             worth going for, and the next ring is drawn.
 
@@ -53,13 +57,15 @@ class Widening:
 
     def __init__(self, model: TargetModel, reach: Reachability, source_value: np.ndarray, actions: np.ndarray,
                  successor_if_open: SuccessorIfOpen, *, loss: float, n: int, n_max: int,
-                 patience: int = 20) -> None:
+                 grow: float = 0.25, patience: int = 20) -> None:
         self.model, self.reach, self.actions = model, reach, np.asarray(actions, dtype=np.int64)
         self.source_value = np.asarray(source_value, dtype=np.float64)
         self.successor_if_open = successor_if_open
         visited = model.visited
         span = float(np.ptp(self.source_value[visited])) if visited.any() else 1.0
-        self.threshold = loss * (span if span > 0 else 1.0)
+        self.span = span if span > 0 else 1.0
+        self.threshold = loss * self.span
+        self.grow = grow
         self.n0, self.n_max = int(n), int(n_max)
         self.idle = 0  # steps since a hope was last settled
         self.patience = patience
@@ -70,10 +76,12 @@ class Widening:
         self.tried: set[tuple[int, int]] = set()
         self.rings = 0
 
-    def short(self, state: int) -> bool:
-        """Whether the model's value at `state` is far below what the source promised there."""
+    def short(self, state: int, loss: float | None = None) -> bool:
+        """Whether the model's value at `state` is far below what the source promised there
+        (by more than `loss` of the span; default: the loss that starts rings)."""
+        threshold = self.threshold if loss is None else loss * self.span
         return bool(self.model.visited[state]) and \
-            self.source_value[state] - self.model.value[state] > self.threshold
+            self.source_value[state] - self.model.value[state] > threshold
 
     def check(self, state: int) -> bool:
         """Start rings at `state` if its value fell short (and none are being drawn)."""
@@ -106,7 +114,8 @@ class Widening:
             else:
                 self.n += 1
                 self._ring()
-        elif not self.forced and (self.short(s2) or self.idle > self.patience):  # hopes not worth going for
+        elif not self.forced and (self.short(s2, self.grow) or self.idle > self.patience):
+            # even with the hopes left, the value here is short: they are not worth going for
             self.n += 1
             self._ring()
         else:
