@@ -132,7 +132,8 @@ TWO_ROOMS_WALLED = dataclasses.replace(
     description="Two rooms joined by one doorway at (6, 2); (6, 7) is wall.",
     plan=[row if i != 7 else row[:6] + "#" + row[7:] for i, row in enumerate(TWO_ROOMS.plan)])
 # The two rooms joined only at the far doorway (6, 7): from (2, 2) the way round is long. The
-# target opens the wall at (6, 3), beside the source's path but never in its sensor's view.
+# target opens the wall at (6, 1): no pose the source's policy reaches from (2, 2) has it in its
+# sensor's view (the other cells of the wall at x = 6 are seen from 8-10 of them).
 TWO_ROOMS_FAR = dataclasses.replace(
     TWO_ROOMS, name="two_rooms_far", description="Two rooms joined by one doorway at (6, 7).",
     plan=[row if i != 2 else row[:6] + "#" + row[7:] for i, row in enumerate(TWO_ROOMS.plan)])
@@ -168,6 +169,11 @@ class Case:
 
     def source(self) -> SourceKnowledge:
         return SourceKnowledge.from_model(self.make(target=False), np.random.default_rng(0))
+
+    @property
+    def freed(self) -> set[tuple[int, int]]:
+        """Cells blocked in the source and free in the target (the shortcuts)."""
+        return set(self.cleared) | set(self.source_cells)
 
 
 def blocked_cases() -> list[Case]:
@@ -236,9 +242,9 @@ def opened_cases() -> list[Case]:
 
 def hidden_case() -> Case:
     """Table (g): a shortcut opened out of the sensor's sight: only active exploration finds it."""
-    return Case("two rooms joined at (6, 7), navigate from (2, 2, east); the wall (6, 3) opened",
+    return Case("two rooms joined at (6, 7), navigate from (2, 2, east); the wall (6, 1) opened",
                 "voxelhome/House-v0", {"house": TWO_ROOMS_FAR, "task": {"kind": "navigate", "goal": "goal"},
-                                       "start": (2, 2, 1)}, cleared=((6, 3),))
+                                       "start": (2, 2, 1)}, cleared=((6, 1),))
 
 
 @dataclass
@@ -278,6 +284,7 @@ class Run:
     starts: np.ndarray  # first state of each episode
     agent: object
     seconds: float
+    through: np.ndarray  # the episode stood on a cell the target freed (`Case.freed`)
 
 
 def parse_method(text: str) -> tuple[str, dict]:
@@ -304,14 +311,21 @@ def run(case: Case, method: str, seed: int, episodes: int, source: SourceKnowled
     env = case.make()
     agent = make_agent(name, env, source=source, seed=seed, **params)
     driver = Driver(env, agent, seed=seed)
-    returns, success, starts = [], [], []
+    cells = getattr(env.unwrapped, "state_cells", None)
+    freed = case.freed
+    returns, success, starts, through = [], [], [], []
     for _ in range(episodes):
         starts.append(driver.reset())
+        went = False
         while not driver.done:
             last = driver.step()
+            if freed and not went:
+                went = tuple(int(v) for v in cells(np.array([last.next_state]))[0]) in freed
         returns.append(driver.total_reward)
         success.append(last.terminated and last.reward > 0)
-    return Run(np.array(returns), np.array(success), np.array(starts), agent, time.perf_counter() - t0)
+        through.append(went)
+    return Run(np.array(returns), np.array(success), np.array(starts), agent, time.perf_counter() - t0,
+               np.array(through))
 
 
 def _explored(runs: list[Run]) -> str:
@@ -323,24 +337,26 @@ def _yes(ok: bool) -> str:
     return "yes" if ok else "NO"
 
 
-def blocked_table(methods: list[str], seeds: int) -> None:
-    """(a) First-episode success and the first three episodes against the optimum."""
-    print(f"\n(a) blocked passages: {seeds} seeds, 3 episodes each. Targets: first-episode success >= 0.95; "
-          "mean of the first 3 episodes >= bound = optimum - expected optimal steps / 2")
-    for i, case in enumerate(blocked_cases(), 1):
+def blocked_table(methods: list[str], seeds: int, cases: list[Case] | None = None, label: str = "a",
+                  what: str = "blocked passages") -> None:
+    """(a), (f) First-episode success and the first three episodes against the optimum."""
+    print(f"\n({label}) {what}: {seeds} seeds, 3 episodes each. Targets: first-episode success >= 0.95 "
+          "((f): 0.9); mean of the first 3 episodes >= bound = optimum - expected optimal steps / 2")
+    for i, case in enumerate(blocked_cases() if cases is None else cases, 1):
         source, ref = case.source(), reference(case, samples=64)
         opt, steps = ref.value(ref.policy), ref.steps(ref.policy)
         bound = opt - steps / 2
         print(f"\n{i}. {case.title}\n   optimum {opt:.1f} ({steps:.1f} steps expected), bound {bound:.1f}; "
               f"the source policy unadapted: {ref.value(source.source_policy):.1f}")
-        print(f"   {'method':<28}{'1st success':>12}{'first-3 mean':>13}{'succ>=.95':>10}{'in bound':>9}"
+        print(f"   {'method':<28}{'1st success':>12}{'first-3 mean [95%]':>24}{'succ ok':>8}{'in bound':>9}"
               f"{'explore steps':>14}{'s/run':>7}")
+        need = 0.95 if label == "a" else 0.9
         for m in methods:
             runs = [run(case, m, seed, 3, source) for seed in range(seeds)]
             first = np.mean([r.success[0] for r in runs])
-            mean3 = np.mean([r.returns[:3].mean() for r in runs])
-            print(f"   {m:<28}{first:>12.2f}{mean3:>13.1f}{_yes(first >= 0.95):>10}{_yes(mean3 >= bound):>9}"
-                  f"{_explored(runs):>14}{np.mean([r.seconds for r in runs]):>7.2f}")
+            mean3 = np.array([r.returns[:3].mean() for r in runs])
+            print(f"   {m:<28}{first:>12.2f}{_interval(mean3):>24}{_yes(first >= need):>8}"
+                  f"{_yes(mean3.mean() >= bound):>9}{_explored(runs):>14}{np.mean([r.seconds for r in runs]):>7.2f}")
 
 
 def sofa_table(methods: list[str], seeds: int, episodes: int) -> None:
@@ -389,19 +405,65 @@ def frozenlake_table(methods: list[str], seeds: int, episodes: int) -> None:
                   f"{np.mean([r.success[10:].mean() for r in runs]):>15.3f}{np.mean([r.seconds for r in runs]):>7.2f}")
 
 
-def transfer(methods: list[str], seeds: int, sofa_seeds: int, sofa_episodes: int) -> None:
-    """The three tables and how long each took."""
+def _interval(x: np.ndarray) -> str:
+    """Mean and normal 95% interval over runs."""
+    x = np.asarray(x, dtype=np.float64)
+    half = 1.96 * x.std(ddof=1) / np.sqrt(x.size) if x.size > 1 else 0.0
+    return f"{x.mean():.1f} [{x.mean() - half:.1f}, {x.mean() + half:.1f}]"
+
+
+def long_table(label: str, case: Case, methods: list[str], seeds: int, episodes: int, target: str) -> None:
+    """(d), (e), (g): whole runs in a target where something was taken away: the average, the
+    first 5 and last 10 episodes, the final policy's exact value, the worst run, and the
+    episode the agent first went through a freed cell."""
+    from seapot.harness import final_policy
+
+    source, ref = case.source(), reference(case)
+    opt = ref.value(ref.policy)
+    print(f"\n({label}) {case.title}: {seeds} seeds x {episodes} episodes; optimum {opt:.2f}, the source policy "
+          f"unadapted {ref.value(source.source_policy):.1f}. Target: {target}")
+    print(f"   {'method':<34}{'average [95%]':>22}{'first 5':>9}{'last 10':>9}{'worst last 10':>14}"
+          f"{'final':>8}{'found (ep.)':>12}{'explore':>8}{'s/run':>7}")
+    for m in methods:
+        runs = [run(case, m, seed, episodes, source) for seed in range(seeds)]
+        R = np.array([r.returns for r in runs])
+        finals = [ref.value(p) for p in (final_policy(r.agent) for r in runs) if p is not None]
+        found = [int(np.argmax(r.through)) + 1 if r.through.any() else None for r in runs]
+        got = [f for f in found if f is not None]
+        found_text = f"{len(got)}/{seeds}, {np.median(got):.0f}" if got else f"0/{seeds}"
+        print(f"   {m:<34}{_interval(R.mean(axis=1)):>22}{R[:, :5].mean():>9.1f}{R[:, -10:].mean():>9.1f}"
+              f"{R[:, -10:].mean(axis=1).min():>14.1f}{np.mean(finals) if finals else float('nan'):>8.1f}"
+              f"{found_text:>12}{_explored(runs):>8}{np.mean([r.seconds for r in runs]):>7.2f}")
+
+
+TABLES = "abcdefg"
+
+
+def transfer(methods: list[str], seeds: int, sofa_seeds: int, sofa_episodes: int, tables: str = TABLES,
+             long_seeds: int = 20) -> None:
+    """The tables asked for, and how long each took."""
     sofa_methods = methods + (["seapot:explorer=qlearning"] if "seapot" in methods else [])
+    active = ["seapot:active_epsilon=0.01", "seapot:active_epsilon=0.03"] if "seapot" in methods else []
+    jobs = {
+        "a": lambda: blocked_table(methods, seeds),
+        "b": lambda: sofa_table(sofa_methods, sofa_seeds, sofa_episodes),
+        "c": lambda: frozenlake_table(methods, 5, 50),
+        "d": lambda: long_table("d", removed_case(), methods, long_seeds, 100,
+                                "average at least model transfer's; final policy within 1% of the optimum"),
+        "e": lambda: long_table("e", renovated_case(), methods, long_seeds, 100,
+                                "in every run the last 10 episodes within 5 of the optimum"),
+        "f": lambda: blocked_table(methods, seeds, opened_cases(), "f", "passages shut while a wall opens"),
+        "g": lambda: long_table("g", hidden_case(), methods + active, long_seeds, 100,
+                                "found by active exploration: the episode it is found, the cost against model transfer"),
+    }
     times = {}
-    for label, fn in (("a", lambda: blocked_table(methods, seeds)),
-                      ("b", lambda: sofa_table(sofa_methods, sofa_seeds, sofa_episodes)),
-                      ("c", lambda: frozenlake_table(methods, 5, 50))):
+    for label in tables:
         t0 = time.perf_counter()
-        fn()
+        jobs[label]()
         times[label] = time.perf_counter() - t0
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    print(f"\ntiming: (a) {times['a']:.0f} s, (b) {times['b']:.0f} s, (c) {times['c']:.0f} s, "
-          f"{sum(times.values()):.0f} s in all, one process ({cores} cores here); s/run includes "
+    print("\ntiming: " + ", ".join(f"({k}) {v:.0f} s" for k, v in times.items())
+          + f", {sum(times.values()):.0f} s in all, one process ({cores} cores here); s/run includes "
           "the agent's construction (SEAPoT's detectors, model transfer's first solve)")
 
 
@@ -411,7 +473,9 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=30)
     parser.add_argument("--transfer", action="store_true", help="only the transfer targets")
     parser.add_argument("--quick", action="store_true", help="5 seeds in (a) instead of 30")
-    parser.add_argument("--methods", default="seapot,model_transfer",
+    parser.add_argument("--tables", default=TABLES, help=f"which transfer tables, of {TABLES!r}")
+    parser.add_argument("--long-seeds", type=int, default=20, help="seeds in (d), (e) and (g)")
+    parser.add_argument("--methods", default="seapot-paper,seapot,no_subspace,model_transfer,source",
                         help="comma-separated registry names, with parameters as name:key=value;key=value")
     parser.add_argument("--seeds", type=int, default=None, help="seeds in (a) (default 30, --quick 5)")
     parser.add_argument("--sofa-seeds", type=int, default=None, help="seeds in (b) (default 5)")
@@ -421,7 +485,7 @@ def main() -> None:
         timing(args.repeats, args.episodes)
     seeds = args.seeds or (5 if args.quick else 30)
     sofa_seeds = args.sofa_seeds or 5
-    transfer(args.methods.split(","), seeds, sofa_seeds, args.sofa_episodes)
+    transfer(args.methods.split(","), seeds, sofa_seeds, args.sofa_episodes, args.tables, args.long_seeds)
 
 
 if __name__ == "__main__":

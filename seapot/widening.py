@@ -90,9 +90,9 @@ class Widening:
         return False
 
     def start(self, state: int, forced: bool = False) -> bool:
-        """Draw rings at `state` (`forced`: one ring, whatever the value: active exploration).
-        Returns whether any pair was hoped."""
-        self.centre, self.n, self.forced = int(state), self.n0, forced
+        """Draw rings at `state` (`forced`: one ring of n_max, whatever the value: active
+        exploration, which tries each wall worth it once). Returns whether any pair was hoped."""
+        self.centre, self.n, self.forced = int(state), self.n_max if forced else self.n0, forced
         return self._ring()
 
     def observe(self, s: int, a: int, s2: int) -> None:
@@ -114,6 +114,8 @@ class Widening:
             else:
                 self.n += 1
                 self._ring()
+        elif self.forced and self.idle > self.patience:  # active: the hopes left are not taken up
+            self.stop()
         elif not self.forced and (self.short(s2, self.grow) or self.idle > self.patience):
             # even with the hopes left, the value here is short: they are not worth going for
             self.n += 1
