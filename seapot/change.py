@@ -79,7 +79,7 @@ class ChangeMonitor:
         if self.watch(s2, features):
             self._mark(s2)
             return Change("bocpd", int(s2), self.last_probability[int(s2)], self._opened(s2, features))
-        if "model" in self.signals and verdict != Verdict.EXPECTED:
+        if "model" in self.signals and verdict in (Verdict.NEW_SUCCESSOR, Verdict.NEW_ARRIVAL):
             key = (int(s), int(a), int(s2), bool(done))
             if key not in self.acknowledged:  # one alarm per new outcome
                 self.acknowledged.add(key)

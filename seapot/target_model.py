@@ -37,6 +37,7 @@ class Verdict(IntEnum):
     EXPECTED = 0  # an outcome the source saw, ending and paying as it did
     NEW_SUCCESSOR = 1  # a next state the source never saw from this pair
     NEW_ARRIVAL = 2  # a known next state that now ends the episode or pays differently
+    NEW_GROUND = 3  # from a state the source never acted in: nothing to contradict, only learning
 
 
 _VERDICTS = tuple(Verdict)
@@ -109,7 +110,8 @@ class TargetModel:
                  actions: np.ndarray | None = None, m_new: int = 1, threshold: float = 1e-4) -> None:
         S, A = source.n_states, source.n_actions
         self.n_states, self.n_actions, self.gamma = S, A, float(gamma)
-        self.experience, self.m_new = experience, int(m_new)
+        self.experience = experience
+        self.m_new = int(m_new) if m_new > 0 else auto_m_new(source)
         self.new_actions = np.zeros(A, bool)
         self.new_actions[np.arange(A) if actions is None else np.asarray(actions, dtype=np.int64)] = True
         mdp = source.as_mdp()
@@ -157,7 +159,7 @@ class TargetModel:
             self.experience.forget(s, a, s2)
         states, nexts = self.experience.record(s, a, r, s2, done)
         self.arrived[nexts] = True
-        if verdict == Verdict.NEW_SUCCESSOR or self.patched[s, a] or not self.visited[s]:
+        if verdict in (Verdict.NEW_SUCCESSOR, Verdict.NEW_GROUND) or self.patched[s, a] or not self.visited[s]:
             for x in states.tolist():
                 self._patch(x, a)
         elif verdict == Verdict.NEW_ARRIVAL:
@@ -338,6 +340,19 @@ class TargetModel:
         return self.experience.seen.total[states] >= need[:, None]
 
 
+def auto_m_new(source) -> int:
+    """How many samples make a pair of new ground known, read off the source's noise: 1 where
+    its likeliest outcomes have probability 0.75 or more on average (one sample is then most
+    likely the usual outcome, and later visits correct it), else 5 (a slippery lake: one
+    sample of three equally likely outcomes makes a way look worse than it is)."""
+    mdp = source.as_mdp()
+    tried = source.tried()
+    if not tried.any():
+        return 5
+    likeliest = mdp.prob.max(axis=2)[tried]
+    return 1 if float(likeliest.mean()) >= 0.75 else 5
+
+
 @numba.njit(cache=True)
 def _slot_of(succ, prob, s, a, s2):
     """The slot of (s, a)'s source row holding s2 (-1 if the source never saw it)."""
@@ -371,7 +386,9 @@ def _verdict(succ, prob, src_done, src_reward, arrive_done, arrive_delta, visite
         if succ[s, a, j] == s2 and prob[s, a, j] > 0:
             k = j
             break
-    if k < 0 or not visited[s]:
+    if not visited[s]:
+        return 3, -1
+    if k < 0:
         return 1, -1
     expect_done, expect_r = src_done[s, a, k], src_reward[s, a, k]
     if arrive_done[s2] >= 0:

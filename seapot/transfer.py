@@ -81,10 +81,15 @@ class SeapotConfig:
             pairs the source saw stay put are hoped open, ring by ring (`seapot.widening`);
             None: never. Needs the env's `successor_if_open`. It also makes active
             exploration one ring of hopes around the state, instead of an R-MAX sub-space.
+        opened: where the sensor sees farther than before (something taken away): "hope"
+            (one ring of hopes in the closure, with widening) or "explore" (a sub-space whose
+            R-MAX values the pairs the source saw stay put at the bound).
         gamma: discount.
         m: R-MAX's known threshold (the paper's 1).
         m_new: the known threshold on new ground, states the source never acted in (a removed
-            obstacle's cell, a hole that is gone), where no source prior backs one sample up.
+            obstacle's cell, a hole that is gone), where no source prior backs one sample up;
+            0: read off the source's noise (`seapot.target_model.auto_m_new`: 1 in voxelhome's
+            80/20 houses, 5 on a slippery lake).
         explore_epsilon: random-action rate of the Q-learning and epsilon-greedy explorers.
         actions: A', the actions a sub-space may use; None: the env's `navigation_actions`
             (voxelhome: forward, turn left, turn right), or every action.
@@ -105,9 +110,10 @@ class SeapotConfig:
     regrow: bool = False
     n_max: int = 8
     widen: float | None = 0.75
+    opened: str = "hope"
     gamma: float = 0.95
     m: int = 1
-    m_new: int = 5
+    m_new: int = 0
     explore_epsilon: float = 0.1
     actions: tuple[int, ...] | None = None
     share_dynamics: bool = True
@@ -141,6 +147,7 @@ class SeapotConfig:
         need(0.0 <= self.active_epsilon <= 1.0, f"active_epsilon must be in [0, 1], got {self.active_epsilon!r}")
         need(self.active_per in ("step", "cycle"), f"active_per must be 'step' or 'cycle', got {self.active_per!r}")
         need(isinstance(self.n_max, int) and self.n_max >= self.n, f"n_max must be an int >= n, got {self.n_max!r}")
+        need(self.opened in ("hope", "explore"), f"opened must be 'hope' or 'explore', got {self.opened!r}")
         need(self.widen is None or (isinstance(self.widen, (int, float)) and self.widen > 0),
              f"widen must be a positive fraction or None, got {self.widen!r}")
         if not self.target_model:
@@ -149,7 +156,7 @@ class SeapotConfig:
                  "(both read the target model)")
         need(0.0 < self.gamma < 1.0, f"gamma must be in (0, 1), got {self.gamma!r}")
         need(isinstance(self.m, int) and self.m >= 1, f"m must be an int >= 1, got {self.m!r}")
-        need(isinstance(self.m_new, int) and self.m_new >= 1, f"m_new must be an int >= 1, got {self.m_new!r}")
+        need(isinstance(self.m_new, int) and self.m_new >= 0, f"m_new must be an int >= 0, got {self.m_new!r}")
         need(0.0 <= self.explore_epsilon <= 1.0, f"explore_epsilon must be in [0, 1], got {self.explore_epsilon!r}")
         if self.actions is not None:
             actions = tuple(self.actions)
@@ -274,6 +281,9 @@ class SeapotAgent:
             near = closure(self.reach, at, self.config.n, self.actions)
             self.model.unpatch_blocked(near, self.actions)
         self.bus.emit(ChangeDetected(self.episode, self.t, at, change.probability, change.signal))
+        if change.opened and self.widening is not None and self.config.opened == "hope":
+            self.widening.start(at, forced=True, n=self.config.n)  # what the sensor now sees past
+            return
         holder = next((r for r in reversed(self.regions) if at in r.sub and r.phase is not Phase.MERGED), None)
         if holder is None:
             self._extract(at, change.signal, opened=change.opened)

@@ -89,10 +89,14 @@ class Widening:
             return self.start(state)
         return False
 
-    def start(self, state: int, forced: bool = False) -> bool:
-        """Draw rings at `state` (`forced`: one ring of n_max, whatever the value: active
-        exploration, which tries each wall worth it once). Returns whether any pair was hoped."""
-        self.centre, self.n, self.forced = int(state), self.n_max if forced else self.n0, forced
+    def start(self, state: int, forced: bool = False, n: int | None = None) -> bool:
+        """Draw rings at `state` (`forced`: one ring, of `n` or n_max, whatever the value:
+        active exploration, or the sensor seeing farther; each wall worth it is tried once).
+        Returns whether any pair was hoped."""
+        if self.centre is not None:
+            self.stop()
+        self.centre, self.forced = int(state), forced
+        self.n = (self.n_max if n is None else int(n)) if forced else self.n0
         return self._ring()
 
     def observe(self, s: int, a: int, s2: int) -> None:

@@ -44,7 +44,7 @@ def test_the_registered_methods_are_the_configs():
     fields = dataclasses.asdict
     assert fields(PaperSeapotConfig()) == fields(SeapotConfig.paper())
     assert fields(parse_params("seapot-paper", {"n": 4})) == fields(SeapotConfig.paper(n=4))
-    assert fields(parse_params("no_subspace", {})) == fields(SeapotConfig(signals=()))
+    assert fields(parse_params("no_subspace", {})) == fields(SeapotConfig(signals=(), widen=None))
     assert NoSubspaceConfig().active_epsilon == 0.0
     with pytest.raises(ConfigError, match="target_model=False needs composition='paper'"):
         SeapotConfig(target_model=False)

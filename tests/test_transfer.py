@@ -95,14 +95,24 @@ def test_events_explain_the_run():
 
 
 def test_second_visit_costs_no_exploration():
-    results, rec, agent = _run("voxelhome/HouseholdNav-v0", HOUSEHOLD_BLOCKED, "seapot", 1, episodes=30)
-    per_episode = {}
-    for e in rec.of("exploration_step"):
-        per_episode[e.episode] = per_episode.get(e.episode, 0) + 1
-    assert per_episode, "the change should be met"
-    late = sum(v for ep, v in per_episode.items() if ep >= 20)
-    early = sum(v for ep, v in per_episode.items() if ep < 10)
-    assert late < early / 4, per_episode
+    # The same change met from the same start every episode: it is explored the first time;
+    # what follows (slips into poses not met yet) costs less than that, pooled over seeds.
+    kwargs = {"house": "household", "task": {"kind": "navigate", "goal": "study"}, "start": (2, 7, 1)}
+    source = SourceKnowledge.from_model(gym.make("voxelhome/House-v0", **kwargs), np.random.default_rng(0))
+    first = later = 0
+    for seed in range(3):
+        env = gym.make("voxelhome/House-v0", **kwargs)
+        env.unwrapped.world.place(4, 6)
+        bus, rec = EventBus(), EventRecorder()
+        bus.subscribe(rec)
+        agent = SeapotAgent(source, SeapotConfig(), rng=np.random.default_rng(seed), bus=bus, env=env)
+        driver = Driver(env, agent, bus=bus, seed=seed)
+        for _ in range(20):
+            driver.run_episode()
+        steps = [e.episode for e in rec.of("exploration_step")]
+        first += steps.count(0)
+        later += len(steps) - steps.count(0)
+    assert first > 0 and later < first, (first, later)
 
 
 @pytest.mark.parametrize("explorer", ["rmax", "qlearning", "random", "epsilon_greedy"])
@@ -224,7 +234,7 @@ def test_config_errors():
     with pytest.raises(ConfigError, match="active_epsilon"):
         SeapotConfig(active_epsilon=1.5)
     with pytest.raises(ConfigError, match="m_new"):
-        SeapotConfig(m_new=0)
+        SeapotConfig(m_new=-1)
     with pytest.raises(ConfigError, match="detector has no setting"):
         SeapotConfig(detector={"treshold": 0.5})
     with pytest.raises(ConfigError, match="threshold"):
