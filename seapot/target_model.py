@@ -340,17 +340,19 @@ class TargetModel:
         return self.experience.seen.total[states] >= need[:, None]
 
 
-def auto_m_new(source) -> int:
-    """How many samples make a pair of new ground known, read off the source's noise: 1 where
-    its likeliest outcomes have probability 0.75 or more on average (one sample is then most
-    likely the usual outcome, and later visits correct it), else 5 (a slippery lake: one
-    sample of three equally likely outcomes makes a way look worse than it is)."""
-    mdp = source.as_mdp()
+def auto_m_new(source, miss: float = 0.05) -> int:
+    """How many samples make a pair of new ground known, read off the source's noise: the
+    fewest m for which the usual outcome (the source's likeliest, on average over its pairs,
+    probability p) is missed by all m samples with probability (1 - p)^m <= `miss`. One
+    sample taken as the truth where it was a slip makes a way look shut for good: 2 in
+    voxelhome's 80/20 houses, 4 on the slippery 4x4 lake (0.56), 1 where moves are certain."""
     tried = source.tried()
     if not tried.any():
         return 5
-    likeliest = mdp.prob.max(axis=2)[tried]
-    return 1 if float(likeliest.mean()) >= 0.75 else 5
+    p = float(source.as_mdp().prob.max(axis=2)[tried].mean())
+    if p >= 1.0 - 1e-9:
+        return 1
+    return max(1, int(np.ceil(np.log(miss) / np.log(1.0 - p))))
 
 
 @numba.njit(cache=True)

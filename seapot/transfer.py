@@ -88,8 +88,8 @@ class SeapotConfig:
         m: R-MAX's known threshold (the paper's 1).
         m_new: the known threshold on new ground, states the source never acted in (a removed
             obstacle's cell, a hole that is gone), where no source prior backs one sample up;
-            0: read off the source's noise (`seapot.target_model.auto_m_new`: 1 in voxelhome's
-            80/20 houses, 5 on a slippery lake).
+            0: read off the source's noise (`seapot.target_model.auto_m_new`: 2 in voxelhome's
+            80/20 houses, 4 on the slippery 4x4 lake, 1 where moves are certain).
         explore_epsilon: random-action rate of the Q-learning and epsilon-greedy explorers.
         actions: A', the actions a sub-space may use; None: the env's `navigation_actions`
             (voxelhome: forward, turn left, turn right), or every action.

@@ -94,6 +94,8 @@ class Widening:
         active exploration, or the sensor seeing farther; each wall worth it is tried once).
         Returns whether any pair was hoped."""
         if self.centre is not None:
+            if forced and not self.forced:
+                return False  # a shortfall is being searched: it goes on
             self.stop()
         self.centre, self.forced = int(state), forced
         self.n = (self.n_max if n is None else int(n)) if forced else self.n0
