@@ -122,6 +122,9 @@ def parse_params(name: str, params: dict[str, Any]) -> Any:
         default = fields[key].default
         if isinstance(default, tuple) and isinstance(value, list):
             value = tuple(value)
+        if value is None and "None" in str(fields[key].type):
+            values[key] = value
+            continue
         if isinstance(default, bool) != isinstance(value, bool) or (
             isinstance(default, (int, float)) and not isinstance(value, (int, float))
         ):

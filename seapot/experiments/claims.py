@@ -549,7 +549,11 @@ _EXTENSIONS = (  # (the paper plus it, the default without it, the default's val
     ("+ no active exploration", "default, active exploration 10% a cycle", {"active_epsilon": 0.0, "active_per": "step"}),
     ("+ no regrowing", "default, sub-spaces regrown", {"regrow": False}),
     ("+ shared task slices", "default, task slices apart", {"share_dynamics": True}),
-    ("+ m_new = 5", "default, m_new = 1", {"m_new": 5}),
+    ("+ m_new from the source's noise", "default, m_new = 1", {"m_new": 0}),
+    ("+ target model, widening", "default, no widening", {"target_model": True, "widen": 0.75, "opened": "explore"},
+     {"widen": None}),
+    ("+ target model, widening, hopes where the sensor sees farther", "default, sub-spaces where it sees farther",
+     {"target_model": True, "widen": 0.75, "opened": "hope"}, {"opened": "explore"}),
 )
 
 
