@@ -265,7 +265,11 @@ class SeapotAgent:
         if self.config.regrow:
             self._left.update(r.id for r in self.regions
                               if r.phase is Phase.SOLVED and s in r.sub and s2 not in r.sub)
+        learning_new_ground = not self.model.visited[s] and not self.model.known(s, a, self.config.m)
         verdict = self.model.observe(s, a, float(reward), s2, bool(done))
+        if learning_new_ground and self.widening is not None and self.config.opened == "hope" \
+                and self.model.known_mask(np.array([s]), self.config.m)[0, self.actions].all():
+            self.widening.arrived(s)  # new ground known: is it worth entering from elsewhere?
         if self.widening is not None:
             self.widening.observe(s, a, s2)
             if verdict != Verdict.EXPECTED and not done:

@@ -75,6 +75,7 @@ class Widening:
         self.pending: set[tuple[int, int]] = set()
         self.tried: set[tuple[int, int]] = set()
         self.rings = 0
+        self._candidates: np.ndarray | None = None  # the states the source acted in
 
     def short(self, state: int, loss: float | None = None) -> bool:
         """Whether the model's value at `state` is far below what the source promised there
@@ -128,6 +129,21 @@ class Widening:
             self._ring()
         else:
             self.idle += 1
+
+    def arrived(self, t: int) -> int:
+        """New ground `t` is known (every action tried there): it is free, so every move the
+        source saw stay put in front of it is hoped to lead in (a freed cell is free whichever
+        way it is entered), now that its value is no longer optimism. Returns how many pairs
+        were hoped."""
+        m, visited = self.model, self.model.visited
+        if self._candidates is None:
+            self._candidates = np.flatnonzero(visited)
+        states, count = self._candidates, 0
+        for a in self.actions.tolist():
+            into = states[np.asarray(self.successor_if_open(states, a), dtype=np.int64) == t]
+            into = into[~m.patched[into, a] & ~m.hoped[into, a]]
+            count += len(m.hope(into, a, np.full(into.size, t)))
+        return count
 
     def stop(self) -> None:
         """Withdraw the hopes not yet tried."""
