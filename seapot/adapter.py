@@ -8,9 +8,10 @@ agents stay ignorant of what the observations look like:
 - `features(obs, info)`: the sensor readings whose history change detection watches (the
   distance sensor for voxelhome; none for FrozenLake or Taxi).
 
-`make_adapter(env)` picks one: envs that report a factored state index (voxelhome sets
-`env.unwrapped.n_states` and `info["state"]`) use that; envs with a `Discrete` observation
-space use the observation itself.
+`make_adapter(env)` picks one as the env's contract says (`seapot.envs.contract`, documented
+in docs/envs.md): envs that report a state index (`n_states` and `info["state"]`, voxelhome)
+use that; envs with a `Discrete` observation space use the observation itself; a vector sensor
+(`sensor_readings` with `info["sensor"]`) is read whole.
 """
 
 from __future__ import annotations
@@ -18,7 +19,6 @@ from __future__ import annotations
 from typing import Any, Protocol
 
 import numpy as np
-from gymnasium import spaces
 
 from seapot.exceptions import ConfigError
 
@@ -76,11 +76,42 @@ class InfoStateAdapter:
         return np.array([float(info[k]) for k in self.feature_keys if k in info])
 
 
-def make_adapter(env: Any, info: dict[str, Any] | None = None) -> StateAdapter:
-    """The adapter for `env`.
+class VectorSensorAdapter:
+    """For envs whose sensor is a vector under `info["sensor"]` (MiniGrid's view, rays).
 
     Args:
-        env: a Gymnasium env with a `Discrete` action space.
+        n_states: the state count.
+        n_actions: the action count.
+        from_info: the state index is `info["state"]` (else the observation itself).
+    """
+
+    def __init__(self, n_states: int, n_actions: int, from_info: bool = True) -> None:
+        self.n_states = n_states
+        self.n_actions = n_actions
+        self.from_info = from_info
+
+    def state(self, obs: Any, info: dict[str, Any]) -> int:
+        if not self.from_info:
+            return int(obs)
+        try:
+            return int(info["state"])
+        except KeyError:
+            raise ConfigError("the env's info has no 'state' key; give the state index there "
+                              "(docs/envs.md)") from None
+
+    def features(self, obs: Any, info: dict[str, Any]) -> np.ndarray:
+        try:
+            return np.asarray(info["sensor"], dtype=np.float64).reshape(-1)
+        except KeyError:
+            raise ConfigError("the env has sensor_readings() but its info has no 'sensor' key; "
+                              "report each step's reading there (docs/envs.md)") from None
+
+
+def make_adapter(env: Any, info: dict[str, Any] | None = None) -> StateAdapter:
+    """The adapter for `env`, as its contract (`seapot.envs.contract`) says.
+
+    Args:
+        env: a Gymnasium env with a `Discrete` action space (any wrappers).
         info: an info dict from `env.reset()`, if at hand; it confirms that `info["state"]`
             exists before the state-index adapter is chosen.
 
@@ -88,27 +119,16 @@ def make_adapter(env: Any, info: dict[str, Any] | None = None) -> StateAdapter:
         ConfigError: the env has neither a state index nor a `Discrete` observation space, or
             its action space is not `Discrete`.
     """
-    if not isinstance(env.action_space, spaces.Discrete):
-        raise ConfigError(f"seapot needs a Discrete action space; {env.spec.id if env.spec else env} "
-                          f"has {env.action_space}")
-    n_actions = int(env.action_space.n)
-    n_states = getattr(env.unwrapped, "n_states", None)
-    if n_states is not None and (info is None or "state" in info):
-        return InfoStateAdapter(int(n_states), n_actions)
-    if isinstance(env.observation_space, spaces.Discrete):
-        return DiscreteObsAdapter(int(env.observation_space.n), n_actions)
-    raise ConfigError(
-        f"cannot find a discrete state in {env.spec.id if env.spec else env}: it needs either "
-        "`env.unwrapped.n_states` with info['state'], or a Discrete observation space"
-    )
+    from seapot.envs.contract import contract
+
+    return contract(env).adapter(info)
 
 
 def n_states(env: Any) -> int:
-    """The env's state count: `env.unwrapped.n_states` (voxelhome), else a Discrete observation space's n."""
-    base = env.unwrapped
-    if hasattr(base, "n_states"):
-        return int(base.n_states)
-    return int(env.observation_space.n)
+    """The env's state count (see `seapot.envs.contract.EnvContract.n_states`)."""
+    from seapot.envs.contract import contract
+
+    return contract(env).n_states
 
 
 def n_actions(env: Any) -> int:

@@ -62,11 +62,15 @@ class Driver:
 
     def __init__(self, env, agent: Agent, adapter=None, bus: EventBus | None = None,
                  seed: int | None = None) -> None:
-        if adapter is None:
-            from seapot.adapter import make_adapter
+        from seapot.envs.contract import contract
 
-            adapter = make_adapter(env)
+        terms = contract(env)
+        if adapter is None:
+            adapter = terms.adapter()
         self.env, self.agent, self.adapter = env, agent, adapter
+        self._success_rule = terms.outcome()  # success against failure (lava is a failure)
+        self._fails = terms.failure_step()  # a step that fails without ending (a cliff)
+        self._failed = False
         self.bus = bus if bus is not None else EventBus()
         agent_bus = getattr(agent, "bus", None)
         if isinstance(agent_bus, EventBus) and agent_bus is not self.bus:
@@ -84,6 +88,7 @@ class Driver:
         obs, info = self.env.reset(seed=seed)
         self.episode += 1
         self.t, self.total_reward, self.done = 0, 0.0, False
+        self._failed = False
         self.state = self.adapter.state(obs, info)
         self.agent.begin_episode(self.state, self.adapter.features(obs, info), self.episode)
         return self.state
@@ -98,13 +103,15 @@ class Driver:
         s2 = self.adapter.state(obs, info)
         self.agent.observe(s, a, float(r), s2, self.adapter.features(obs, info), bool(terminated))
         self.total_reward += float(r)
+        if self._fails is not None and self._fails(float(r), info):
+            self._failed = True
         if self.bus.active:
             self.bus.emit(StepTaken(self.episode, self.t, s, a, s2, float(r), self.agent.mode))
         self.t += 1
         self.state = s2
         self.done = bool(terminated or truncated)
         if self.done:
-            self.bus.emit(EpisodeEnded(self.episode, self.t, self.total_reward, _success(terminated, info)))
+            self.bus.emit(EpisodeEnded(self.episode, self.t, self.total_reward, self._success(terminated, info)))
         return StepResult(s, a, float(r), s2, bool(terminated), bool(truncated), info)
 
     def run_episode(self) -> tuple[float, int, bool]:
@@ -113,10 +120,10 @@ class Driver:
         while True:
             res = self.step()
             if self.done:
-                return self.total_reward, self.t, _success(res.terminated, res.info)
+                return self.total_reward, self.t, self._success(res.terminated, res.info)
 
-
-def _success(terminated: bool, info: dict[str, Any]) -> bool:
-    """Whether an episode that ended reached its goal: the env's `info["success"]` where it
-    says (voxelhome: stepping into lava ends the episode too), else that it ended."""
-    return bool(info.get("success", False)) if "success" in info or info.get("hazard") else bool(terminated)
+    def _success(self, terminated: bool, info: dict[str, Any]) -> bool:
+        """Whether the episode that ended reached its goal, as the env's contract says: its
+        `info["success"]` / `info["hazard"]`, else ending in a goal state, and no failing step
+        on the way (lava, a hole and CliffWalking's cliff are failures)."""
+        return not self._failed and self._success_rule(terminated, info, self.state)

@@ -206,15 +206,16 @@ def policy_library(job: Job, cache_dir: str | None = None):
 def target_reference(job: Job, cache_dir: str | None = None) -> dict[str, Any]:
     """The target's true model, start distribution and optimal policy, for exact scores."""
     from seapot.baselines.library import start_distribution
-    from seapot.mdp import TabularMDP, solve
+    from seapot.envs.contract import contract
+    from seapot.mdp import solve
 
     scenario = job.load()
 
     def build():
-        env = scenario.make_env()
-        mdp = TabularMDP.from_transition_table(env.unwrapped.transition_table())
+        terms = contract(scenario.make_env())
+        mdp = terms.model()
         start = start_distribution(scenario.make_env())
-        return {"start": start, "optimal_policy": solve(mdp).policy, "horizon": np.array(env.unwrapped.max_steps)}
+        return {"start": start, "optimal_policy": solve(mdp).policy, "horizon": np.array(terms.max_steps)}
 
     def save(value, path):
         with open(path, "wb") as f:
@@ -230,10 +231,10 @@ def target_reference(job: Job, cache_dir: str | None = None) -> dict[str, Any]:
 def score_policy(job: Job, policy: np.ndarray, cache_dir: str | None = None) -> float:
     """Expected episode return of a fixed policy in the job's target (exact)."""
     from seapot.baselines.library import return_moments
-    from seapot.mdp import TabularMDP
+    from seapot.envs.contract import contract
 
     ref = target_reference(job, cache_dir)
-    mdp = TabularMDP.from_transition_table(job.load().make_env().unwrapped.transition_table())
+    mdp = contract(job.load().make_env()).model()
     return return_moments(mdp, policy, ref["start"], int(ref["horizon"]))[0]
 
 

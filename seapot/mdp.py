@@ -109,11 +109,13 @@ class TabularMDP:
     @classmethod
     def from_gymnasium_env(cls, env: Any) -> TabularMDP:
         """The true model of a toy-text env (FrozenLake, Taxi, CliffWalking) via `unwrapped.P`."""
-        u = env.unwrapped
-        if not hasattr(u, "P"):
-            raise ConfigError(f"{u!r} has no transition table `P`; toy-text envs such as "
+        from seapot.envs.contract import find
+
+        P = find(env, "P")
+        if P is None:
+            raise ConfigError(f"{env.unwrapped!r} has no transition table `P`; toy-text envs such as "
                               "FrozenLake-v1 and Taxi-v4 have one")
-        return cls.from_gymnasium_P(u.P, int(env.observation_space.n), int(env.action_space.n))
+        return cls.from_gymnasium_P(P, int(env.observation_space.n), int(env.action_space.n))
 
     @classmethod
     def from_transition_table(cls, table: Any) -> TabularMDP:

@@ -42,20 +42,22 @@ class ManhattanPotential:
     name = "manhattan"
 
     def __init__(self, env) -> None:
-        base = getattr(env, "unwrapped", env)
-        if not (hasattr(base, "state_cells") and hasattr(base, "goal_cell")):
+        from seapot.envs.contract import contract
+
+        geometry = contract(env).geometry()
+        if geometry is None:
             raise ConfigError(
                 "the manhattan potential needs an environment with state_cells() and goal_cell() "
                 "(voxelhome has them); use potential='source_value' for this environment"
             )
-        self.env = base
+        self.state_cells, self.goal_cell = geometry
 
     def __call__(self, states: np.ndarray) -> np.ndarray:
         states = np.asarray(states, dtype=np.int64)
         if states.size == 0:
             return np.zeros(0)
-        cells = self.env.state_cells(states)
-        goals = np.array([self.env.goal_cell(int(s)) for s in states])
+        cells = self.state_cells(states)
+        goals = np.array([self.goal_cell(int(s)) for s in states])
         return -np.abs(cells - goals).sum(axis=1).astype(np.float64)
 
 

@@ -165,23 +165,19 @@ class SourceKnowledge:
         cells), counted as if each pair had been tried `visits` times, with the model's reward
         and done (outcomes with equal next state and done merged, their reward weighted by
         probability); each state gets `readings` sensor readings drawn from the env's sensor
-        model (voxelhome: `true_distance` plus Gaussian `sensor_noise`). Transfer experiments treat
+        model (its noise-free readings plus Gaussian `sensor_noise`, capped at `sensor_range`).
+        The model, sensor and standable states come from the env's contract (docs/envs.md). Transfer experiments treat
         source learning as sunk cost (paper section 7); this removes its noise from them.
         """
-        from seapot.mdp import TabularMDP, solve
+        from seapot.envs.contract import contract
+        from seapot.mdp import solve
 
-        base = getattr(env, "unwrapped", env)
-        if hasattr(base, "transition_table"):
-            mdp = TabularMDP.from_transition_table(base.transition_table())
-        else:  # toy-text envs (FrozenLake, Taxi) publish theirs as `P`
-            mdp = TabularMDP.from_gymnasium_env(env)
+        c = contract(env)
+        mdp = c.model()
         sol = solve(mdp, gamma=gamma)
         S, A, K = mdp.next_state.shape
         # Only states an agent can stand in were "visited": the index also holds wall cells.
-        standable = np.ones(S, bool)
-        if hasattr(base, "state_cells") and hasattr(base, "world"):
-            cells = base.state_cells(np.arange(S))
-            standable = ~base.world.blocked[cells[:, 0], cells[:, 1]]
+        standable = c.standable()
         pair = np.broadcast_to(np.arange(S * A).reshape(S, A, 1), (S, A, K))
         used = (mdp.prob > 0) & standable[:, None, None]
         ptr, nxt, weight, reward, done = _outcomes(
@@ -190,10 +186,11 @@ class SourceKnowledge:
         counts = np.maximum(np.rint(weight * visits), 1).astype(np.int64)
         sensor_ptr = np.zeros(S + 1, np.int64)
         np.cumsum(np.where(standable, readings, 0), out=sensor_ptr[1:])
-        if hasattr(base, "true_distance") and readings > 0:
-            true = np.repeat(base.true_distance(np.flatnonzero(standable)), readings)
-            noisy = true + base.sensor_noise * rng.standard_normal(true.size)
-            values = np.clip(noisy, 0.0, base.sensor_range)[:, None]
+        sensor = c.sensor
+        if sensor is not None and readings > 0:
+            true = np.repeat(sensor.readings(np.flatnonzero(standable)), readings, axis=0)
+            noisy = true + sensor.noise * rng.standard_normal(true.shape)
+            values = np.clip(noisy, 0.0, sensor.range)
         else:
             sensor_ptr = np.zeros(S + 1, np.int64)
             values = np.zeros((0, 1))

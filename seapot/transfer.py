@@ -152,11 +152,13 @@ class SeapotAgent:
                  rng: np.random.Generator, bus: EventBus | None = None, env=None) -> None:
         self.source, self.config, self.rng = source, config, rng
         self.bus = bus if bus is not None else EventBus()
-        base_env = getattr(env, "unwrapped", env)
+        from seapot.envs.contract import contract
+
+        terms = contract(env)  # what the env says of itself (seapot.envs.contract)
         S, A = source.n_states, source.n_actions
-        k = int(getattr(base_env, "task_slices", 1) or 1) if config.share_dynamics else 1
+        k = terms.task_slices if config.share_dynamics else 1
         self.slices = TaskSlices(source, k)
-        nav = config.actions or getattr(base_env, "navigation_actions", None)
+        nav = config.actions or terms.navigation_actions
         self.actions = np.asarray(nav if nav is not None else range(A), dtype=np.int64)
         width = int(np.diff(source.reach_ptr).max(initial=1))
         self.model = TargetModel(source, Experience(self.slices, width), gamma=config.gamma, actions=self.actions,
@@ -314,13 +316,16 @@ class SeapotAgent:
 
 
 def _detector_settings(config: SeapotConfig, env) -> DetectorSettings | None:
-    """Sensor detector settings scaled to the env's distance sensor, with the config's overrides."""
+    """Sensor detector settings scaled to the env's sensor (its contract's noise and range),
+    with the config's overrides."""
     if "bocpd" not in config.signals:
         return None
-    base = getattr(env, "unwrapped", env)
+    from seapot.envs.contract import contract
+
     settings = DetectorSettings()
-    if base is not None and hasattr(base, "sensor_range") and getattr(base, "sensor_noise", 0) > 0:
-        settings = settings_for_sensor(base.sensor_noise, 0.0, base.sensor_range)
+    sensor = contract(env).sensor
+    if sensor is not None and sensor.range is not None and sensor.noise > 0:
+        settings = settings_for_sensor(sensor.noise, 0.0, sensor.range)
     return dataclasses.replace(settings, **(config.detector or {}))
 
 

@@ -244,6 +244,12 @@ class VoxelHomeEnv(gym.Env):
         cell = np.asarray(states) // (4 * self.n_p * self.n_d)
         return np.stack([cell % self.world.width, cell // self.world.width], axis=-1)
 
+    def standable_states(self) -> np.ndarray:
+        """bool (S,): states whose cell is not blocked; an index over the whole grid also holds
+        wall cells, which the agent never stands in (seapot's env contract: new ground)."""
+        cells = self.state_cells(np.arange(self.n_states))
+        return ~self.world.blocked[cells[:, 0], cells[:, 1]]
+
     def goal_cell(self, state: int) -> tuple[int, int]:
         """Where the task wants the agent next from `state`: the item, or the destination."""
         _, _, p, d = self.decode(int(state))

@@ -13,7 +13,7 @@ Fair comparison needs each method to start from the same facts about the task:
   (Q0 = 0 is optimistic under -1 a step: every untried pair looks worth trying, an invalid
   -10 action included, in every state), while an action that leads towards the goal rises
   above it and one that costs more (-10, -100) falls below it after a single try. r_step is
-  the env's `step_reward` (voxelhome: -1), else 0, Watkins' zero start, which is the same
+  the env's `step_reward` (voxelhome: -1; see `seapot.envs.contract`), else 0, Watkins' zero start, which is the same
   rule for tasks that pay nothing until the goal (FrozenLake).
 """
 
@@ -23,14 +23,12 @@ from typing import Any
 
 import numpy as np
 
+from seapot.envs.contract import contract
+
 
 def task_actions(env: Any) -> np.ndarray:
     """int64 indices of the actions the env's task can use (all, if the env does not say)."""
-    base = getattr(env, "unwrapped", env)
-    actions = getattr(base, "task_actions", None)
-    if actions is None:
-        return np.arange(int(env.action_space.n), dtype=np.int64)
-    return np.asarray([int(a) for a in actions], dtype=np.int64)
+    return contract(env).task_actions
 
 
 def action_mask(env: Any) -> np.ndarray:
@@ -42,7 +40,7 @@ def action_mask(env: Any) -> np.ndarray:
 
 def step_reward(env: Any) -> float:
     """The env's reward per step (`step_reward`), 0 if it does not declare one."""
-    return float(getattr(getattr(env, "unwrapped", env), "step_reward", 0.0))
+    return contract(env).step_reward
 
 
 def initial_value(env: Any, gamma: float) -> float:

@@ -21,6 +21,7 @@ from typing import Any, Sequence
 import numba
 import numpy as np
 
+from seapot.envs.contract import contract
 from seapot.exceptions import ConfigError
 from seapot.mdp import TabularMDP, solve
 
@@ -31,12 +32,13 @@ def start_distribution(env: Any, samples: int = 4096, seed: int = 0) -> np.ndarr
     Resets `env` (pass one that is not in use). Works for any env whose reset reports the
     state index (`info["state"]`, voxelhome) or whose observation is it (toy-text envs).
     """
-    n = int(getattr(env.unwrapped, "n_states", 0) or env.observation_space.n)
-    counts = np.zeros(n)
+    terms = contract(env)
+    adapter = terms.adapter()
+    counts = np.zeros(terms.n_states)
     rng = np.random.default_rng(seed)
     for s in rng.integers(2**31 - 1, size=samples):
         obs, info = env.reset(seed=int(s))
-        counts[int(info["state"]) if "state" in info else int(obs)] += 1
+        counts[adapter.state(obs, info)] += 1
     return counts / counts.sum()
 
 
@@ -133,7 +135,7 @@ class PolicyLibrary:
         """
         if not tasks:
             raise ConfigError("a policy library needs at least one task")
-        mdps = [TabularMDP.from_transition_table(env.unwrapped.transition_table()) for _, env in tasks]
+        mdps = [contract(env).model() for _, env in tasks]
         if len({m.next_state.shape[:2] for m in mdps}) != 1:
             raise ConfigError("library tasks must share one state-action space")
         policies = np.stack([solve(m, gamma=gamma).policy for m in mdps]).astype(np.int64)
@@ -172,7 +174,7 @@ def busiest_cells(env: Any, policy: np.ndarray, start: np.ndarray, steps: int = 
     from every other are listed (furniture moved, not a room walled off).
     """
     base = env.unwrapped
-    mdp = TabularMDP.from_transition_table(base.transition_table())
+    mdp = contract(env).model()
     s_idx = np.arange(mdp.n_states)
     nxt, cont = mdp.next_state[s_idx, policy], mdp.continuation()[s_idx, policy]
     occ, d = np.zeros(mdp.n_states), np.asarray(start, dtype=np.float64).copy()
@@ -219,8 +221,8 @@ def _connected(free: np.ndarray) -> bool:
 def library_around(env: Any, size: int, horizon: int | None = None) -> PolicyLibrary:
     """A library of the env's current world and `size - 1` variants, each with one busy cell
     of its optimal policy blocked (the busiest first): a default when none is given."""
-    horizon = int(horizon or env.unwrapped.max_steps)
-    mdp = TabularMDP.from_transition_table(env.unwrapped.transition_table())
+    horizon = int(horizon or contract(env).max_steps)
+    mdp = contract(env).model()
     policy = solve(mdp).policy
     base = variant_env(env, [])
     cells = busiest_cells(base, policy, start_distribution(base, 1024))[: max(size - 1, 0)]

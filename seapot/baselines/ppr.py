@@ -46,6 +46,7 @@ import numpy as np
 from seapot.adapter import n_actions, n_states
 from seapot.baselines.common import initial_value, task_actions
 from seapot.baselines.qtable import QTable
+from seapot.envs.contract import contract
 from seapot.exceptions import ConfigError
 from seapot.mdp import TabularMDP
 
@@ -195,7 +196,7 @@ def horizon_upsilon(env, source, samples: int = 1024) -> tuple[float, float]:
     except ConfigError:  # not a voxelhome env: the states the source acted in, uniformly
         acted = source.tried().any(axis=1)
         start = acted / max(acted.sum(), 1)
-    cap = int(getattr(env.unwrapped, "max_steps", 0) or getattr(env.spec, "max_episode_steps", 0) or 10_000)
+    cap = contract(env).max_steps or 10_000
     h = max(expected_episode_length(source.as_mdp(), source.source_policy, start, cap), 2.0)
     return float(2.0 ** (-2.0 / (h * (h - 1.0)))), h
 

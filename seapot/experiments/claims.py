@@ -242,11 +242,12 @@ def collect(claim: Claim, opt: Options, results: dict[str, dict[str, Any]],
 
 
 def _delta(job: Job) -> int:
+    from seapot.envs.contract import contract
     from seapot.task_difference import task_difference
 
     scenario = job.load()
-    src = scenario.make_source_env().unwrapped.transition_table()
-    tgt = scenario.make_env().unwrapped.transition_table()
+    src = contract(scenario.make_source_env()).model()
+    tgt = contract(scenario.make_env()).model()
     return task_difference(src, tgt).delta
 
 

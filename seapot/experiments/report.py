@@ -75,7 +75,9 @@ def claim_summary(data: ClaimData, analysis: dict[str, Any], timing: dict[str, A
 def _limit(env: str, o) -> int:
     from seapot.experiments.claims import SOURCE, make_env
 
-    return int(make_env(env, SOURCE, o).unwrapped.max_steps)
+    from seapot.envs.contract import contract
+
+    return int(contract(make_env(env, SOURCE, o)).max_steps)
 
 
 def code_version() -> str:
@@ -234,11 +236,12 @@ def plot_claim(data: ClaimData, analysis: dict[str, Any], path: Path) -> None:
 def _plot_spikes(ax, data: ClaimData, env: str) -> None:
     """Figure 6's view: where (enumerated state-action pairs) each target differs from T1."""
     from seapot.experiments.claims import SOURCE, make_env
+    from seapot.envs.contract import contract
     from seapot.task_difference import task_difference
 
-    src = make_env(env, SOURCE, data.options).unwrapped.transition_table()
+    src = contract(make_env(env, SOURCE, data.options)).model()
     for i, t in enumerate(sorted(TASKS, key=lambda v: data.delta[(env, v.name)])):
-        d = task_difference(src, make_env(env, t, data.options).unwrapped.transition_table())
+        d = task_difference(src, contract(make_env(env, t, data.options)).model())
         jsd = np.nan_to_num(d.jsd, nan=0.0).ravel()
         ax.plot(np.arange(jsd.size), jsd * 0.8 + i, lw=0.8, color=f"C{i + 2}")
         ax.text(jsd.size * 1.01, i, f"{t.name}\nDelta={d.delta}", va="bottom", fontsize=8)
