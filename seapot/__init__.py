@@ -13,11 +13,15 @@ What most programs need is here:
     rewards = [seapot.Driver(target_env, agent, seed=0).run_episode()[0] for _ in range(5)]
 """
 
-from seapot.driver import Driver
-from seapot.registry import make_agent, method_names
-from seapot.scenario import load_scenario
-from seapot.source import SourceKnowledge
-from seapot.transfer import SeapotConfig
+from seapot import numba_cache
+
+numba_cache.configure()  # before any kernel is decorated: a read-only install must import
+
+from seapot.driver import Driver  # noqa: E402
+from seapot.registry import make_agent, method_names  # noqa: E402
+from seapot.scenario import load_scenario  # noqa: E402
+from seapot.source import SourceKnowledge  # noqa: E402
+from seapot.transfer import SeapotConfig  # noqa: E402
 
 __version__ = "0.1.0"
 
