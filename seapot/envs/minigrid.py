@@ -108,6 +108,29 @@ class Layout:
     def state(self, x: int, y: int, d: int) -> int:
         return (int(y) * self.width + int(x)) * 4 + int(d)
 
+    def table(self, step_reward: float, success_reward: float, hazard_reward: float):
+        """The exact dynamics as (S, 7, 1) arrays next_state, prob, reward, done; rows of
+        states that are not standable stay empty, as a simulator would leave them."""
+        S = self.n_states
+        s = np.arange(S)
+        nxt = np.repeat(s[:, None], 7, axis=1)
+        reward = np.full((S, 7), float(step_reward))
+        done = np.zeros((S, 7), bool)
+        nxt[:, LEFT] = s - self.d + (self.d + 3) % 4
+        nxt[:, RIGHT] = s - self.d + (self.d + 1) % 4
+        fx, fy = self.x + DIR_VEC[self.d, 0], self.y + DIR_VEC[self.d, 1]
+        front = self._kind(fx, fy)
+        moves = np.isin(front, (FREE, OPEN_DOOR, GOAL, LAVA))
+        nxt[moves, FORWARD] = (fy[moves] * self.width + fx[moves]) * 4 + self.d[moves]
+        for kind, r in ((GOAL, success_reward), (LAVA, hazard_reward)):
+            reward[front == kind, FORWARD] = r
+            done[front == kind, FORWARD] = True
+        acts = self.ground[self.x, self.y]
+        prob = np.where(acts[:, None], 1.0, 0.0) * np.ones((1, 7))
+        nxt = np.where(acts[:, None], nxt, 0)
+        reward, done = np.where(acts[:, None], reward, 0.0), done & acts[:, None]
+        return nxt[..., None], prob[..., None], reward[..., None], done[..., None]
+
 
 class MiniGridAdapter(gym.Wrapper):
     """A MiniGrid env with SEAPoT's env contract; see the module docstring.
@@ -173,6 +196,14 @@ class MiniGridAdapter(gym.Wrapper):
         """bool (S,): poses on the goal, where ending is success."""
         lay = self.layout
         return lay.kinds[lay.x, lay.y] == GOAL
+
+    def transition_table(self):
+        """The current layout's exact model (the contract's tabular model; `restore` is the
+        simulator that the same model can be stepped out of)."""
+        from types import SimpleNamespace
+
+        nxt, prob, reward, done = self.layout.table(self.step_reward, self.success_reward, self.hazard_reward)
+        return SimpleNamespace(next_state=nxt, prob=prob, reward=reward, done=done)
 
     def restore(self, state: int) -> None:
         """Put the agent in `state` (the contract's simulator: `SourceKnowledge.from_model`)."""

@@ -1,0 +1,136 @@
+"""MiniGrid through seapot.envs.minigrid: the contract's pieces, and transfer on our own cases
+(a shut doorway, lava on the path, a wall opened) and MiniGrid's DistShift1 -> DistShift2."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+pytest.importorskip("minigrid")
+
+from seapot.driver import Driver  # noqa: E402
+from seapot.envs.contract import contract  # noqa: E402
+from seapot.envs.minigrid import FORWARD, LEFT, RIGHT, MiniGridAdapter, make  # noqa: E402
+from seapot.envs.minigrid_cases import CASES, DOORWAY, build_case, optimum  # noqa: E402
+from seapot.envs.simulate import model_by_stepping  # noqa: E402
+from seapot.exceptions import ConfigError  # noqa: E402
+from seapot.registry import make_agent  # noqa: E402
+from seapot.source import SourceKnowledge  # noqa: E402
+
+from tests.test_env_contract import Scripted  # noqa: E402
+
+
+def test_four_rooms_keeps_one_layout_whatever_the_reset_seed():
+    env = make("MiniGrid-FourRooms-v0")
+    first = env.layout.kinds.copy()
+    for seed in (1, 2, 3):
+        _, info = env.reset(seed=seed)
+        assert np.array_equal(env.layout.kinds, first) and info["state"] == env.layout.state(3, 15, 2)
+    bare = gym.make("MiniGrid-FourRooms-v0").unwrapped
+    bare.reset(seed=1)
+    assert tuple(bare.agent_pos) != (3, 15) or bare.agent_dir != 2  # MiniGrid alone draws anew
+
+
+def test_the_contract_of_a_minigrid_env():
+    env = make("MiniGrid-DistShift1-v0", sensor="view")
+    c = contract(gym.wrappers.RecordEpisodeStatistics(env))  # through one more wrapper
+    assert c.n_states == 9 * 7 * 4 and c.navigation_actions.tolist() == [LEFT, RIGHT, FORWARD]
+    assert c.sensor.key == "sensor" and c.sensor.readings(np.arange(3)).shape == (3, 49)
+    obs, info = env.reset(seed=0)
+    assert np.array_equal(c.adapter().features(obs, info), c.sensor.readings([info["state"]])[0])
+    standable = c.standable()
+    assert not standable[env.layout.state(0, 0, 0)]  # a wall
+    assert not standable[env.layout.state(3, 1, 0)]  # lava
+    assert not standable[env.layout.state(7, 1, 0)] and c.goal_mask()[env.layout.state(7, 1, 0)]
+    assert standable[env.layout.state(1, 1, 0)]
+
+
+def test_the_grid_model_is_the_simulators_model():
+    # Two ways to the source model: read off the grid, or step MiniGrid from every pose.
+    for name in ("passage_swap", "distshift"):
+        for env in build_case(name):
+            c = contract(env)
+            a, b = c.model(), model_by_stepping(c)
+            for key in ("next_state", "prob", "reward", "done"):
+                assert np.array_equal(getattr(a, key), getattr(b, key)), (name, key)
+
+
+def test_lava_ends_the_episode_as_a_failure():
+    env = make("MiniGrid-DistShift1-v0")  # start (1, 1) facing east; lava at (3, 1)
+    reward, steps, success = Driver(env, Scripted([FORWARD, FORWARD])).run_episode()
+    assert (reward, steps, success) == (-1 - 100, 2, False)
+    # The goal (7, 1): down to row 3, across, and up.
+    route = [RIGHT, FORWARD, FORWARD, LEFT] + [FORWARD] * 6 + [LEFT, FORWARD, FORWARD]
+    reward, steps, success = Driver(env, Scripted(route)).run_episode()
+    assert (reward, steps, success) == (20 - 12, 13, True)
+
+
+def test_edits_are_checked_and_kept_across_resets():
+    env = make("MiniGrid-FourRooms-v0")
+    env.edit("wall", [DOORWAY])
+    env.reset(seed=4)
+    assert not env.standable_states()[env.layout.state(*DOORWAY, 0)]
+    with pytest.raises(ConfigError, match="outside"):
+        env.edit("lava", [(40, 2)])
+    with pytest.raises(ConfigError, match="kinds"):
+        env.edit("sofa", [(2, 2)])
+    with pytest.raises(ConfigError, match="agent stands"):
+        env.edit("wall", [(3, 15)])
+    with pytest.raises(ConfigError, match="sensors"):
+        MiniGridAdapter(gym.make("MiniGrid-Empty-8x8-v0"), sensor="sonar")
+    with pytest.raises(ConfigError, match="MiniGrid envs"):
+        MiniGridAdapter(gym.make("FrozenLake-v1"))
+
+
+def _run(case: str, method: str, episodes: int, seed: int = 0, **kwargs):
+    source_env, target = build_case(case, **kwargs)
+    source = SourceKnowledge.from_model(source_env, np.random.default_rng(0))
+    agent = make_agent(method, target, source=source, seed=seed)
+    driver = Driver(target, agent, seed=seed)
+    return [driver.run_episode() for _ in range(episodes)], agent, target
+
+
+def test_a_shut_doorway_is_passed_in_the_first_episode():
+    assert optimum(build_case("shut_doorway")[1]) == -10.0  # 30 steps round three rooms
+    results, agent, _ = _run("shut_doorway", "seapot", 4)
+    assert all(success for _, _, success in results)
+    assert [r for r, _, _ in results[1:]] == [-10.0] * 3  # the optimum from episode 2
+    assert agent.changes_detected > 0
+    source_only, _, _ = _run("shut_doorway", "source", 2)
+    assert not any(success for _, _, success in source_only)  # the source route is shut
+
+
+def test_lava_on_the_path_is_met_once_then_avoided():
+    results, agent, _ = _run("lava_on_path", "seapot", 5)
+    assert results[0][2] is False and results[0][0] <= -100  # ends in the lava once
+    assert all(success for _, _, success in results[1:]) and results[-1][0] == -10.0
+    assert agent.changes_detected > 0
+    source_only, _, _ = _run("lava_on_path", "source", 3)
+    assert all(r <= -100 and not success for r, _, success in source_only)
+
+
+def test_a_wall_opened_keeps_the_source_route():
+    source_env, target = build_case("wall_opened")
+    assert (optimum(source_env), optimum(target)) == (-10.0, 6.0)
+    results, _, _ = _run("wall_opened", "seapot", 3)
+    assert all(success for _, _, success in results)  # the old way round still works ...
+    assert results[-1][0] >= -10.0  # ... at least as well as the source did
+
+
+def test_distshift1_to_distshift2():
+    source_env, target = build_case("distshift")
+    assert source_env.base.strip2_row == 2 and target.base.strip2_row == 5
+    assert (optimum(source_env), optimum(target)) == (8.0, 10.0)
+    for method in ("seapot", "no_subspace", "model_transfer", "source"):
+        results, _, _ = _run("distshift", method, 5)
+        assert all(success for _, _, success in results), method
+        assert all(r >= 8.0 for r, _, _ in results), method
+
+
+def test_every_case_builds_a_differing_pair():
+    for name in CASES:
+        source_env, target = build_case(name)
+        assert not np.array_equal(source_env.layout.kinds, target.layout.kinds), name
+    with pytest.raises(ConfigError, match="cases"):
+        build_case("moat")
