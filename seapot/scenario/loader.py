@@ -47,7 +47,8 @@ from voxelhome.tasks import make_task, state_count
 
 TOP_KEYS = ("name", "title", "description", "world", "task", "source", "target", "events", "agent",
             "run", "expect")
-WORLD_KEYS = ("house", "plan", "legend", "landmarks", "height", "malmo", "margin", "slip", "sensor_noise")
+WORLD_KEYS = ("house", "plan", "legend", "landmarks", "height", "malmo", "margin", "minigrid", "layout_seed",
+              "slip", "sensor_noise")
 TASK_KEYS = {"navigate": ("kind", "goal", "goals", "start", "max_steps"),
              "pick_and_place": ("kind", "item", "from", "to", "places", "start", "max_steps")}
 RUN_KEYS = ("runs", "episodes", "compare", "compare_episodes", "quick")
@@ -134,18 +135,22 @@ class _Loader:
     # -- [world] ------------------------------------------------------------------------------
     def world(self, sec: Section, name: str):
         sec.allow(WORLD_KEYS)
-        given = [k for k in ("house", "plan", "malmo") if sec.has(k)]
+        given = [k for k in ("house", "plan", "malmo", "minigrid") if sec.has(k)]
         if len(given) != 1:
             problem = "needs one of" if not given else f"has {' and '.join(given)}; give only one of"
             raise ScenarioError(self.path, "world", f"{problem}: house = \"household\" (a built-in house), "
-                                "plan = [...] (an ASCII floor plan) or malmo = \"mission.xml\" (a Malmo mission)")
+                                "plan = [...] (an ASCII floor plan), malmo = \"mission.xml\" (a Malmo mission) "
+                                "or minigrid = \"MiniGrid-FourRooms-v0\" (a MiniGrid layout)")
         if given[0] != "plan":
             for key in ("legend", "landmarks", "height"):
                 if sec.has(key):
                     raise sec.error(key, f"only goes with world.plan (the {given[0]} brings its own)")
         if given[0] != "malmo" and sec.has("margin"):
             raise sec.error("margin", "only goes with world.malmo (cells of open ground kept around the mission)")
-        options = {"slip": sec.number("slip", 0.2, 0.0, 1.0), "sensor_noise": sec.number("sensor_noise", 0.1, 0.0, 10.0)}
+        if given[0] != "minigrid" and sec.has("layout_seed"):
+            raise sec.error("layout_seed", "only goes with world.minigrid (the seed its layout is generated with)")
+        slip = 0.0 if given[0] == "minigrid" else 0.2  # MiniGrid's moves are exact
+        options = {"slip": sec.number("slip", slip, 0.0, 1.0), "sensor_noise": sec.number("sensor_noise", 0.1, 0.0, 10.0)}
         start = None
         if given[0] == "house":
             from voxelhome.houses import HOUSES
@@ -154,6 +159,8 @@ class _Loader:
             world = HOUSES[house].build()
         elif given[0] == "plan":
             world = self.plan(sec, name)
+        elif given[0] == "minigrid":
+            world, start, options["max_steps"] = self.minigrid(sec, name)
         else:
             world, start = self.malmo(sec)
         return world, given[0], options, start
@@ -229,6 +236,29 @@ class _Loader:
         self.warnings.extend(str(w.message) for w in caught if issubclass(w.category, MalmoImportWarning))
         self.mission = mission
         return mission.world, mission.start
+
+    def minigrid(self, sec: Section, name: str):
+        """A MiniGrid layout as a voxelhome world: its walls, lava and doors, the goal as the
+        landmark "goal", its start pose and its step limit (seapot.envs.minigrid.to_plan)."""
+        from voxelhome.house import House
+
+        from seapot.exceptions import ConfigError
+
+        env_id = sec.string("minigrid")
+        seed = sec.integer("layout_seed", 0, 0, 2**31 - 1)
+        try:
+            import gymnasium as gym
+
+            from seapot.envs.minigrid import make, to_plan, voxelhome_heading
+
+            adapter = make(env_id, layout_seed=seed)
+        except ConfigError as exc:
+            raise sec.error("minigrid", str(exc)) from None
+        except gym.error.Error as exc:
+            raise sec.error("minigrid", f"{show(env_id)} is not a MiniGrid env id ({exc})") from None
+        x, y, d = adapter.start_pose
+        world = House(name=name, plan=to_plan(adapter.layout.kinds), landmarks={"*": "goal"}).build()
+        return world, (x, y, voxelhome_heading(d)), int(adapter.base.max_steps)
 
     # -- [task] -------------------------------------------------------------------------------
     def task(self, sec: Section, world, mission_start):
