@@ -47,7 +47,14 @@ class ChangeMonitor:
                  settings: DetectorSettings | None) -> None:
         self.source, self.slices, self.signals = source, slices, tuple(signals)
         use_bocpd = "bocpd" in self.signals and settings is not None
-        self.detector = DetectorBank(settings, n_states=source.n_states // slices.k) if use_bocpd else None
+        # A vector sensor (F readings a step: MiniGrid's rays or view) gets one detector per
+        # pose and component, keyed pose * F + j; a change in any component is a change at
+        # the pose. One component (voxelhome's distance) is the paper's per-pose detector.
+        width = source.sensor_values.shape[1] if source.sensor_values.ndim == 2 else 1
+        self.width = max(int(width), 1)
+        self._lanes = np.arange(self.width, dtype=np.int64)
+        n_keys = (source.n_states // slices.k) * self.width
+        self.detector = DetectorBank(settings, n_states=n_keys) if use_bocpd else None
         self.changed: set[int] = set()
         self.acknowledged: set[tuple[int, int, int, bool]] = set()
         self.last_probability: dict[int, float] = {}
@@ -57,6 +64,8 @@ class ChangeMonitor:
         """Feed a state's sensor reading to its pose's detector; True if it detects a change."""
         if self.detector is None or len(features) == 0:
             return False
+        if self.width > 1:
+            return self._watch_vector(state, features)
         pose = state // self.slices.k
         if pose not in self.detector:
             history = self.source.sensor_history(state)
@@ -68,6 +77,21 @@ class ChangeMonitor:
         self._before = self.recent.get(pose, x)  # what this pose read lately, for `_opened`
         self.recent[pose] = 0.8 * self._before + 0.2 * x
         return bool(reading.detected)
+
+    def _watch_vector(self, state: int, features: np.ndarray) -> bool:
+        """`watch` for a vector sensor: every component to its own detector, in one batch."""
+        pose = state // self.slices.k
+        keys = pose * self.width + self._lanes
+        if pose * self.width not in self.detector:
+            history = self.source.sensor_history(state)
+            if len(history):
+                self.detector.prime_many({int(key): history[:, j] for j, key in enumerate(keys)})
+        x = np.asarray(features, dtype=np.float64)
+        readings = self.detector.update_many(keys, x)
+        self.last_probability[int(state)] = float(readings.probability.max())
+        self._before = self.recent.get(pose, x)
+        self.recent[pose] = 0.8 * self._before + 0.2 * x
+        return bool(readings.detected.any())
 
     def check(self, s: int, a: int, s2: int, done: bool, features: np.ndarray,
               verdict: Verdict) -> Change | None:
@@ -94,6 +118,9 @@ class ChangeMonitor:
         history = self.source.sensor_history(state)
         if not len(history):
             return False
+        if self.width > 1:  # any component reads farther (rays; for a view, a larger code)
+            before = np.minimum(history.mean(axis=0), self._before)
+            return bool(np.any(features > before + np.maximum(3.0 * history.std(axis=0), 1e-6)))
         before = min(float(history[:, 0].mean()), self._before)
         return bool(features[0] > before + max(3.0 * history[:, 0].std(), 1e-6))
 

@@ -1,0 +1,130 @@
+"""What a vector sensor adds to change detection, and what it costs per step (issue 23, item 5).
+
+Case: MiniGrid FourRooms (layout seed 0, seapot.envs.minigrid_cases), with a wall block set
+beside the source route in the start room, off the route: the distance straight ahead never
+looks at it; the rays (ahead, left, right) and the 7x7 view do. For each sensor, SEAPoT
+runs 5 episodes at seeds 0-4 and we count the runs whose sensor detector (signal "bocpd")
+fired, the step of the run at which it first did, and the mean return (the change does not
+touch the route, so detecting it costs exploration and buys nothing here). A second case
+puts the block on the route (the shut doorway), where every sensor should see it.
+
+Cost: `ChangeMonitor.watch` per call, the same 20,000 (state, reading) pairs along the route
+for each sensor, in microseconds, and the ratio against the scalar distance sensor measured
+in the same run.
+
+    .venv/bin/python benchmarks/vector_sensor.py
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from seapot.change import ChangeMonitor
+from seapot.driver import Driver
+from seapot.envs.minigrid import make
+from seapot.events import EventBus
+from seapot.experience import TaskSlices
+from seapot.registry import make_agent
+from seapot.source import SourceKnowledge
+from seapot.transfer import SeapotConfig, _detector_settings
+
+FOUR_ROOMS = "MiniGrid-FourRooms-v0"
+SENSORS = ("distance", "rays", "view")
+SEEDS = range(5)
+EPISODES = 5
+
+
+def route(env, source) -> list[int]:
+    """States the source policy visits from the start in `env`'s layout."""
+    from seapot.envs.contract import contract
+
+    mdp = contract(env).model()
+    _, info = env.reset(seed=0)
+    s, out = int(info["state"]), []
+    for _ in range(200):
+        out.append(s)
+        a = int(source.source_policy[s])
+        if mdp.done[s, a, 0]:
+            break
+        s = int(mdp.next_state[s, a, 0])
+    return out
+
+
+def side_cell(states: list[int]) -> tuple[int, int]:
+    """A free cell beside the route (4-adjacent to one of its cells, on none of them) that the
+    distance ahead never reads from the route, while the rays do: blocking it changes no
+    distance reading along the route and some ray reading."""
+    distance, rays = make(FOUR_ROOMS, sensor="distance"), make(FOUR_ROOMS, sensor="rays")
+    cells = {tuple(map(int, c)) for c in distance.state_cells(np.array(states))}
+    for x, y in sorted(cells):
+        for dx, dy in ((0, 1), (0, -1), (1, 0), (-1, 0)):
+            c = (x + dx, y + dy)
+            if c in cells or not distance.layout.ground[c]:
+                continue
+            before = [e.sensor_readings(states) for e in (distance, rays)]
+            after = [make(FOUR_ROOMS, sensor=e.sensor, edits=[("wall", [c])]).sensor_readings(states)
+                     for e in (distance, rays)]
+            if np.array_equal(before[0], after[0]) and not np.array_equal(before[1], after[1]):
+                return c
+    raise RuntimeError("no cell beside the route that only the side rays see")
+
+
+def detections(sensor: str, edit: tuple[int, int]) -> tuple[int, list[int], float]:
+    """(runs whose sensor detector fired, first firing step of each, mean return)."""
+    source_env = make(FOUR_ROOMS, sensor=sensor)
+    source = SourceKnowledge.from_model(source_env, np.random.default_rng(0))
+    fired, first, returns = 0, [], []
+    for seed in SEEDS:
+        target = make(FOUR_ROOMS, sensor=sensor, edits=[("wall", [edit])])
+        bus, seen, clock = EventBus(), [], [0]
+        bus.subscribe(lambda e: clock.__setitem__(0, clock[0] + 1) if e.kind == "step" else
+                      (seen.append(clock[0]) if e.kind == "change_detected" and e.signal == "bocpd" else None))
+        agent = make_agent("seapot", target, source=source, seed=seed, bus=bus)
+        driver = Driver(target, agent, bus=bus, seed=seed)
+        returns += [driver.run_episode()[0] for _ in range(EPISODES)]
+        if seen:
+            fired += 1
+            first.append(seen[0])
+    return fired, first, float(np.mean(returns))
+
+
+def watch_cost(sensor: str, states: list[int], calls: int = 20_000) -> float:
+    """Microseconds per `ChangeMonitor.watch` over the route's states (source readings)."""
+    env = make(FOUR_ROOMS, sensor=sensor)
+    source = SourceKnowledge.from_model(env, np.random.default_rng(0))
+    monitor = ChangeMonitor(source, TaskSlices(source, 1), ("bocpd",), _detector_settings(SeapotConfig(), env))
+    seq = np.resize(np.asarray(states), calls)
+    feats = env.sensor_readings(seq)
+    for s, f in zip(seq[:500], feats[:500]):  # compile and prime outside the timing
+        monitor.watch(int(s), f)
+    t = time.perf_counter()
+    for s, f in zip(seq, feats):
+        monitor.watch(int(s), f)
+    return (time.perf_counter() - t) / calls * 1e6
+
+
+def main() -> None:
+    env = make(FOUR_ROOMS)
+    source = SourceKnowledge.from_model(env, np.random.default_rng(0))
+    states = route(env, source)
+    side = side_cell(states)
+    print(f"FourRooms seed 0: route of {len(states)} states; block beside it at {side}; "
+          f"{len(SEEDS)} seeds x {EPISODES} episodes of seapot")
+    print(f"{'sensor':9} {'F':>3} {'side: fired':>12} {'first step':>11} {'mean return':>12} "
+          f"{'doorway: fired':>15} {'first step':>11} {'watch us':>9} {'x scalar':>9}")
+    base = None
+    for sensor in SENSORS:
+        f_side, first_side, ret_side = detections(sensor, side)
+        f_door, first_door, _ = detections(sensor, (9, 12))
+        cost = watch_cost(sensor, states)
+        base = cost if base is None else base
+        width = make(FOUR_ROOMS, sensor=sensor).sensor_readings([0]).shape[1]
+        med = lambda xs: f"{int(np.median(xs))}" if xs else "-"  # noqa: E731
+        print(f"{sensor:9} {width:>3} {f_side:>9}/{len(SEEDS)} {med(first_side):>11} {ret_side:>12.1f} "
+              f"{f_door:>12}/{len(SEEDS)} {med(first_door):>11} {cost:>9.2f} {cost / base:>9.2f}")
+
+
+if __name__ == "__main__":
+    main()

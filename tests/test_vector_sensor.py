@@ -1,0 +1,55 @@
+"""Change detection on a vector sensor: one detector per pose and component, so a block that the
+distance ahead never reads (beside the route) is still seen; the scalar path is unchanged."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("minigrid")
+
+from seapot.driver import Driver  # noqa: E402
+from seapot.envs.minigrid import make  # noqa: E402
+from seapot.events import EventBus, EventRecorder  # noqa: E402
+from seapot.registry import make_agent  # noqa: E402
+from seapot.source import SourceKnowledge  # noqa: E402
+
+SIDE = (2, 12)  # beside the start room's route (x = 3 north, then row 12 east), never ahead of it
+
+
+def _sensor_changes(sensor: str, episodes: int = 3, seed: int = 0):
+    source_env = make("MiniGrid-FourRooms-v0", sensor=sensor)
+    source = SourceKnowledge.from_model(source_env, np.random.default_rng(0))
+    target = make("MiniGrid-FourRooms-v0", sensor=sensor, edits=[("wall", [SIDE])])
+    bus, rec = EventBus(), EventRecorder(("change_detected",))
+    bus.subscribe(rec)
+    agent = make_agent("seapot", target, source=source, seed=seed, bus=bus)
+    driver = Driver(target, agent, bus=bus, seed=seed)
+    results = [driver.run_episode() for _ in range(episodes)]
+    return [e for e in rec.of("change_detected") if e.signal == "bocpd"], results, agent, target
+
+
+def test_the_block_is_off_the_route_and_out_of_the_distance_sensors_sight():
+    env = make("MiniGrid-FourRooms-v0", sensor="distance")
+    edited = make("MiniGrid-FourRooms-v0", sensor="distance", edits=[("wall", [SIDE])])
+    route = [env.layout.state(3, y, 3) for y in range(12, 16)] + [env.layout.state(x, 12, 0) for x in range(3, 9)]
+    assert np.array_equal(env.sensor_readings(route), edited.sensor_readings(route))
+
+
+def test_a_block_beside_the_route_is_seen_by_the_side_rays_only():
+    seen, results, _, _ = _sensor_changes("distance")
+    assert seen == [] and all(s for _, _, s in results)
+    seen, results, agent, target = _sensor_changes("rays")
+    assert seen and all(s for _, _, s in results)
+    assert agent.monitor.width == 3
+    # The detection is at a pose next to the block.
+    cells = target.state_cells(np.array([e.state for e in seen]))
+    assert min(abs(int(x) - SIDE[0]) + abs(int(y) - SIDE[1]) for x, y in cells) <= 1
+
+
+def test_a_vector_detector_keys_each_component():
+    _, _, agent, _ = _sensor_changes("rays", episodes=1)
+    keys = agent.monitor.detector.states()
+    assert len(keys) and len(keys) % 3 == 0  # three detectors for each pose read
+    poses = np.unique(keys // 3)
+    assert np.array_equal(np.sort(keys), np.sort((poses[:, None] * 3 + np.arange(3)).ravel()))
