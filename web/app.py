@@ -958,11 +958,9 @@ INTEGER_INCRS = tuple(float(m * 10 ** e) for e in range(7) for m in (1, 2, 5))
 
 
 def _n_states(env) -> int:
-    base = env.unwrapped
-    n = getattr(base, "n_states", None)
-    if n is None:
-        n = getattr(env.observation_space, "n", 1)
-    return int(n)
+    from seapot.envs.contract import contract
+
+    return contract(env).n_states
 
 
 def _place_camera(client, pose: dict) -> None:

@@ -6,7 +6,7 @@ source with the same seeds; all start at the layout's start pose, so the optimum
 solution of the target, rolled out from there) is one number. Per method: the first episode's
 mean return, the mean of the last 10 episodes, and the success rate over all episodes.
 
-    .venv/bin/python benchmarks/minigrid.py [--seeds 10] [--episodes 30] [--sensor rays]
+    .venv/bin/python benchmarks/minigrid_table.py [--seeds 10] [--episodes 30] [--sensor rays]
 """
 
 from __future__ import annotations
