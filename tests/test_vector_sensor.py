@@ -53,3 +53,20 @@ def test_a_vector_detector_keys_each_component():
     assert len(keys) and len(keys) % 3 == 0  # three detectors for each pose read
     poses = np.unique(keys // 3)
     assert np.array_equal(np.sort(keys), np.sort((poses[:, None] * 3 + np.arange(3)).ravel()))
+
+
+def _returns(method: str, sensor: str, episodes: int = 6):
+    from seapot.envs.minigrid_cases import build_case
+
+    source_env, target = build_case("wall_opened", sensor=sensor)
+    source = SourceKnowledge.from_model(source_env, np.random.default_rng(0))
+    driver = Driver(target, make_agent(method, target, source=source, seed=0), seed=0)
+    return [driver.run_episode()[0] for _ in range(episodes)]
+
+
+def test_an_opened_doorway_is_seen_by_the_side_rays_and_taken():
+    # The source went round (-10); the doorway (9, 12) is open in the target (optimum 6).
+    # Walking north through the start room, a side ray looks along row 12 through the doorway.
+    assert 6.0 in _returns("seapot", "rays")[:4]
+    assert max(_returns("seapot", "distance")) == -10.0  # the distance ahead never looks there
+    assert max(_returns("no_subspace", "rays")) == -10.0  # nor does planning alone try it
