@@ -134,3 +134,19 @@ def test_every_case_builds_a_differing_pair():
         assert not np.array_equal(source_env.layout.kinds, target.layout.kinds), name
     with pytest.raises(ConfigError, match="cases"):
         build_case("moat")
+
+
+def test_learn_source_takes_a_minigrid_id(tmp_path):
+    # Source knowledge by R-MAX (no model needed), then SEAPoT from it in an edited layout.
+    from seapot.cli import main
+
+    out = tmp_path / "empty.npz"
+    assert main(["learn-source", "--env", "MiniGrid-Empty-6x6-v0", "--episodes", "30", "--seed", "0",
+                 "--out", str(out), "--env-kwargs", '{"start": "random"}', "--no-progress"]) == 0
+    source = SourceKnowledge.load(out)
+    target = make("MiniGrid-Empty-6x6-v0", edits=[("wall", [(2, 1)])])  # ahead of the start (1, 1)
+    assert source.n_states == target.n_states == 6 * 6 * 4
+    driver = Driver(target, make_agent("seapot", target, source=source, seed=0), seed=0)
+    assert all(success for _, _, success in (driver.run_episode() for _ in range(3)))
+    assert main(["learn-source", "--env", "MiniGrid-Empty-6x6-v0", "--episodes", "1",
+                 "--out", str(out), "--env-kwargs", '{"sonar": 1}']) == 2

@@ -21,12 +21,14 @@ HELP = "learn a source task with R-MAX and save the source knowledge (.npz)"
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--env", required=True,
                         help="a Gymnasium env id with a discrete state, e.g. voxelhome/Household-v0, "
-                             "Taxi-v4, FrozenLake-v1")
+                             "Taxi-v4, FrozenLake-v1, or a MiniGrid id (MiniGrid-FourRooms-v0: "
+                             "--env-kwargs go to seapot.envs.minigrid.MiniGridAdapter)")
     parser.add_argument("--episodes", type=int, required=True, help="learning episodes")
     parser.add_argument("--seed", type=int, default=0, help="seed of the whole run (default 0)")
     parser.add_argument("--out", required=True, help="output file (.npz)")
     parser.add_argument("--env-kwargs", default="{}",
-                        help='JSON keyword arguments for gymnasium.make, e.g. \'{"slip": 0.1}\'')
+                        help='JSON keyword arguments for gymnasium.make, e.g. \'{"slip": 0.1}\' '
+                             '(MiniGrid: the adapter\'s, e.g. \'{"start": "random"}\')')
     parser.add_argument("--gamma", type=float, default=0.95, help="discount (default 0.95)")
     parser.add_argument("--m", type=int, default=1,
                         help="visits before a pair is known (default 1, the paper's)")
@@ -77,6 +79,10 @@ def make_env(env_id: str, env_kwargs: dict):
     if env_id.startswith("voxelhome/"):
         import voxelhome  # noqa: F401  (registers the environments)
     try:
+        if env_id.startswith("MiniGrid-"):  # the adapter states MiniGrid's contract; kwargs are its own
+            from seapot.envs.minigrid import make
+
+            return make(env_id, **env_kwargs)
         return gym.make(env_id, **env_kwargs)
     except gym.error.Error as exc:
         raise ConfigError(f"--env {env_id!r}: {exc}") from None
