@@ -105,6 +105,112 @@ def watch_cost(sensor: str, states: list[int], calls: int = 20_000) -> float:
     return (time.perf_counter() - t) / calls * 1e6
 
 
+# ---- voxelhome: the distance against the viewpoint (3 x 3 blocks ahead) ------------------------
+HOUSE = dict(house="household", task={"kind": "navigate", "goal": "study"}, start=(2, 7, 1))
+
+
+def house(view: bool, block: tuple[int, int] | None = None):
+    import gymnasium as gym
+
+    import voxelhome  # noqa: F401
+    from seapot.envs.viewpoint import ViewpointSensor
+
+    env = gym.make("voxelhome/House-v0", **HOUSE)
+    if block is not None:
+        env.unwrapped.world.place(*block, "obstacle")
+    return ViewpointSensor(env) if view else env
+
+
+def house_route(env, source) -> list[int]:
+    """The source policy's likeliest states from the fixed start (slip aside)."""
+    from seapot.envs.contract import contract
+
+    mdp = contract(env).model()
+    _, info = env.reset(seed=0)
+    s, out = int(info["state"]), []
+    for _ in range(200):
+        out.append(s)
+        a = int(source.source_policy[s])
+        k = int(np.argmax(mdp.prob[s, a]))
+        if mdp.done[s, a, k]:
+            break
+        s = int(mdp.next_state[s, a, k])
+    return out
+
+
+def house_side_cell(states: list[int]) -> tuple[int, int]:
+    """A free cell beside the route that the distance never reads from it and the view does."""
+    from seapot.envs.contract import contract
+
+    dist, view = house(False), house(True)
+    cells = {tuple(map(int, c)) for c in dist.unwrapped.state_cells(np.array(states))}
+    before = [contract(e).sensor.readings(np.array(states)) for e in (dist, view)]
+    for x, y in sorted(cells):
+        for dx, dy in ((0, 1), (0, -1), (1, 0), (-1, 0)):
+            c = (x + dx, y + dy)
+            if c in cells or dist.unwrapped.world.is_blocked(*c) or c in dist.unwrapped.world.landmarks.values():
+                continue
+            after = [contract(house(v, c)).sensor.readings(np.array(states)) for v in (False, True)]
+            if np.array_equal(before[0], after[0]) and not np.array_equal(before[1], after[1]):
+                return c
+    raise RuntimeError("no cell beside the route that only the view sees")
+
+
+def house_detections(view: bool, block: tuple[int, int]) -> tuple[int, list[int], float]:
+    source = SourceKnowledge.from_model(house(view), np.random.default_rng(0))
+    fired, first, returns = 0, [], []
+    for seed in SEEDS:
+        target = house(view, block)
+        bus, seen, clock = EventBus(), [], [0]
+        bus.subscribe(lambda e: clock.__setitem__(0, clock[0] + 1) if e.kind == "step" else
+                      (seen.append(clock[0]) if e.kind == "change_detected" and e.signal == "bocpd" else None))
+        agent = make_agent("seapot", target, source=source, seed=seed, bus=bus)
+        driver = Driver(target, agent, bus=bus, seed=seed)
+        returns += [driver.run_episode()[0] for _ in range(EPISODES)]
+        if seen:
+            fired += 1
+            first.append(seen[0])
+    return fired, first, float(np.mean(returns))
+
+
+def house_watch_cost(view: bool, states: list[int], calls: int = 20_000) -> float:
+    from seapot.envs.contract import contract
+
+    env = house(view)
+    source = SourceKnowledge.from_model(env, np.random.default_rng(0))
+    monitor = ChangeMonitor(source, TaskSlices(source, 1), ("bocpd",), _detector_settings(SeapotConfig(), env))
+    seq = np.resize(np.asarray(states), calls)
+    feats = contract(env).sensor.readings(seq)
+    for s, f in zip(seq[:500], feats[:500]):
+        monitor.watch(int(s), f)
+    t = time.perf_counter()
+    for s, f in zip(seq, feats):
+        monitor.watch(int(s), f)
+    return (time.perf_counter() - t) / calls * 1e6
+
+
+def main_house() -> None:
+    env = house(False)
+    source = SourceKnowledge.from_model(env, np.random.default_rng(0))
+    states = house_route(env, source)
+    side = house_side_cell(states)
+    print(f"\nvoxelhome household, navigate to the study from (2, 7, east), slip 0.2: route of "
+          f"{len(states)} states; obstacle beside it at {side}; the doorway (4, 6) shut for comparison")
+    print(f"{'sensor':9} {'F':>3} {'side: fired':>12} {'first step':>11} {'mean return':>12} "
+          f"{'doorway: fired':>15} {'first step':>11} {'mean return':>12} {'watch us':>9} {'x scalar':>9}")
+    base = None
+    for view in (False, True):
+        f_side, first_side, ret_side = house_detections(view, side)
+        f_door, first_door, ret_door = house_detections(view, (4, 6))
+        cost = house_watch_cost(view, states)
+        base = cost if base is None else base
+        width = 9 if view else 1
+        med = lambda xs: f"{int(np.median(xs))}" if xs else "-"  # noqa: E731
+        print(f"{'viewpoint' if view else 'distance':9} {width:>3} {f_side:>9}/{len(SEEDS)} {med(first_side):>11} "
+              f"{ret_side:>12.1f} {f_door:>12}/{len(SEEDS)} {med(first_door):>11} {ret_door:>12.1f} "
+              f"{cost:>9.2f} {cost / base:>9.2f}")
+
+
 def main() -> None:
     env = make(FOUR_ROOMS)
     source = SourceKnowledge.from_model(env, np.random.default_rng(0))
@@ -128,3 +234,4 @@ def main() -> None:
 
 if __name__ == "__main__":
     main()
+    main_house()

@@ -70,3 +70,32 @@ def test_an_opened_doorway_is_seen_by_the_side_rays_and_taken():
     assert 6.0 in _returns("seapot", "rays")[:4]
     assert max(_returns("seapot", "distance")) == -10.0  # the distance ahead never looks there
     assert max(_returns("no_subspace", "rays")) == -10.0  # nor does planning alone try it
+
+
+def test_voxelhomes_viewpoint_as_the_sensor():
+    import gymnasium as gym
+
+    import voxelhome  # noqa: F401
+    from seapot.envs.contract import contract
+    from seapot.envs.viewpoint import ViewpointSensor
+
+    env = ViewpointSensor(gym.make("voxelhome/HouseholdNav-v0"))
+    c = contract(env)
+    assert c.sensor.key == "sensor" and c.sensor.noise == 0.0
+    rng = np.random.default_rng(0)
+    for seed in range(20):  # each step's reading is the observation's viewpoint, flattened
+        obs, info = env.reset(seed=seed)
+        for _ in range(5):
+            assert np.array_equal(info["sensor"], obs["viewpoint"].ravel())
+            assert np.array_equal(c.sensor.readings([info["state"]])[0], info["sensor"])
+            obs, _, terminated, truncated, info = env.step(int(rng.integers(3)))
+            if terminated or truncated:
+                break
+    from voxelhome.blocks import BY_NAME
+
+    fresh = ViewpointSensor(gym.make("voxelhome/HouseholdNav-v0"))
+    poses = [fresh.unwrapped.encode(fresh.unwrapped.world.cell(2, 7), h, 0, 0) for h in range(4)]
+    obstacle = BY_NAME["obstacle"].id
+    assert not (contract(fresh).sensor.readings(poses) == obstacle).any()
+    fresh.unwrapped.world.place(2, 8, "obstacle")  # the readings follow the world's edits
+    assert (contract(fresh).sensor.readings(poses) == obstacle).any()
