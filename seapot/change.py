@@ -87,11 +87,16 @@ class ChangeMonitor:
             if len(history):
                 self.detector.prime_many({int(key): history[:, j] for j, key in enumerate(keys)})
         x = np.asarray(features, dtype=np.float64)
-        readings = self.detector.update_many(keys, x)
-        self.last_probability[int(state)] = float(readings.probability.max())
+        if self.width <= 8:  # a few components: single updates cost less than a batch's set-up
+            out = [self.detector.update(int(key), float(v)) for key, v in zip(keys, x)]
+            probability, detected = max(r.probability for r in out), any(r.detected for r in out)
+        else:
+            readings = self.detector.update_many(keys, x)
+            probability, detected = readings.probability.max(), readings.detected.any()
+        self.last_probability[int(state)] = float(probability)
         self._before = self.recent.get(pose, x)
         self.recent[pose] = 0.8 * self._before + 0.2 * x
-        return bool(readings.detected.any())
+        return bool(detected)
 
     def check(self, s: int, a: int, s2: int, done: bool, features: np.ndarray,
               verdict: Verdict) -> Change | None:

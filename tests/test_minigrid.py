@@ -123,9 +123,13 @@ def test_distshift1_to_distshift2():
     assert source_env.base.strip2_row == 2 and target.base.strip2_row == 5
     assert (optimum(source_env), optimum(target)) == (8.0, 10.0)
     for method in ("seapot", "no_subspace", "model_transfer", "source"):
-        results, _, _ = _run("distshift", method, 5)
+        results, _, _ = _run("distshift", method, 5, sensor="distance")
         assert all(success for _, _, success in results), method
         assert all(r >= 8.0 for r, _, _ in results), method
+    # The rays see the lava strip that moved away; exploring beside the lava costs SEAPoT
+    # a couple of episodes (docs/results/minigrid.md), then it is back on the source route.
+    results, _, _ = _run("distshift", "seapot", 10)
+    assert all(success and r >= 8.0 for r, _, success in results[-5:])
 
 
 def test_every_case_builds_a_differing_pair():
