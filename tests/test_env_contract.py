@@ -111,6 +111,13 @@ def test_no_model_says_how_to_get_a_source():
     assert contract(gym.make("FrozenLake-v1")).source_kind == "model"
 
 
+def test_a_state_count_without_the_state_in_info_is_one_line():
+    house = gym.make("voxelhome/HouseholdNav-v0")
+    with pytest.raises(ConfigError, match="info has no 'state'") as err:
+        contract(house).adapter({"distance": 1.0})
+    assert "\n" not in str(err.value)
+
+
 def test_a_vector_sensor_without_its_reading_is_one_line():
     env = VectorNoInfo()
     adapter = contract(env).adapter()

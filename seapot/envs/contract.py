@@ -148,6 +148,9 @@ class EnvContract:
                 return VectorSensorAdapter(int(n_states), self.n_actions, from_info=True)
             return InfoStateAdapter(int(n_states), self.n_actions)
         if not isinstance(self.env.observation_space, spaces.Discrete):
+            if n_states is not None:
+                raise ConfigError(f"{self.name} has n_states but its info has no 'state' key: report the "
+                                  "state index as info['state'] on reset and every step (docs/envs.md)")
             self.n_states  # noqa: B018 -- raises the ConfigError that names what is missing
         n = int(self.env.observation_space.n)
         if vector:
