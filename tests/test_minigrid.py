@@ -154,3 +154,24 @@ def test_learn_source_takes_a_minigrid_id(tmp_path):
     assert all(success for _, _, success in (driver.run_episode() for _ in range(3)))
     assert main(["learn-source", "--env", "MiniGrid-Empty-6x6-v0", "--episodes", "1",
                  "--out", str(out), "--env-kwargs", '{"sonar": 1}']) == 2
+
+
+def test_the_swapped_passage_opens_outside_the_changes_closure():
+    # "passage_swap": the doorway shut, and a gap opened where the source had a wall, so far
+    # from the change that no 3-step closure around the doorway reaches it (issue 19's case).
+    from seapot.envs.minigrid import BLOCKING
+    from seapot.envs.minigrid_cases import NEW_GAP
+    from seapot.subspace import Reachability, closure
+
+    source_env, target = build_case("passage_swap")
+    assert source_env.layout.kinds[NEW_GAP] == BLOCKING and target.layout.ground[NEW_GAP]
+    assert target.layout.kinds[DOORWAY] == BLOCKING and source_env.layout.ground[DOORWAY]
+    source = SourceKnowledge.from_model(source_env, np.random.default_rng(0))
+    reach = Reachability.from_csr(source.reach_ptr, source.reach_next, source.n_states, source.n_actions)
+    lay = target.layout
+    gap = {lay.state(*NEW_GAP, d) for d in range(4)}
+    for x in range(5, 9):  # every pose on the way to the doorway, along row 12
+        for d in range(4):
+            near = closure(reach, lay.state(x, 12, d), 3, np.array([LEFT, RIGHT, FORWARD]))
+            assert not gap & set(near.tolist())
+    assert (optimum(source_env), optimum(target)) == (6.0, 1.0)
