@@ -175,3 +175,14 @@ def test_the_swapped_passage_opens_outside_the_changes_closure():
             near = closure(reach, lay.state(x, 12, d), 3, np.array([LEFT, RIGHT, FORWARD]))
             assert not gap & set(near.tolist())
     assert (optimum(source_env), optimum(target)) == (6.0, 1.0)
+
+
+@pytest.mark.parametrize("env_id", ["MiniGrid-FourRooms-v0", "MiniGrid-SimpleCrossingS9N1-v0",
+                                    "MiniGrid-LavaGapS7-v0", "MiniGrid-LavaCrossingS9N1-v0",
+                                    "MiniGrid-Empty-8x8-v0", "MiniGrid-DistShift1-v0",
+                                    "MiniGrid-MultiRoom-N2-S4-v0"])
+def test_minigrid_layouts_work_out_of_the_box(env_id):
+    env = make(env_id)
+    source = SourceKnowledge.from_model(env, np.random.default_rng(0))
+    reward, steps, success = Driver(env, make_agent("seapot", env, source=source, seed=0), seed=0).run_episode()
+    assert success and reward == optimum(env) and steps < env.base.max_steps

@@ -8,7 +8,9 @@ Needs the `minigrid` extra (`pip install -e '.[minigrid]'`). `MiniGridAdapter(en
   (FourRooms and the crossings draw a new grid per seed), then re-applies the edits;
 - actions: MiniGrid's seven, of which left, right and forward are the navigation actions;
   pick up, drop, toggle and done do nothing here (the index has no inventory or door state,
-  so letting them change the grid would break the model);
+  so letting them change the grid would break the model); so doors that are closed but not
+  locked start open, locked ones are walls, and layouts that need a key (DoorKey, Unlock,
+  KeyCorridor) cannot be solved through this adapter;
 - rewards: -1 a step, +20 on the goal (success), -100 in lava (failure; the episode ends), as
   in the paper and voxelhome. MiniGrid's own reward shrinks with the step count, which no
   state-indexed model can hold;
@@ -175,6 +177,7 @@ class MiniGridAdapter(gym.Wrapper):
         self._rng = np.random.default_rng(self.layout_seed)
         self._layouts: dict[bytes, Layout] = {}
         self.env.reset(seed=self.layout_seed)
+        self._open_doors()
         self.start_pose = (*map(int, self.base.agent_pos), int(self.base.agent_dir))
         for kind, cells in edits:
             self.edit(kind, cells)
@@ -255,6 +258,15 @@ class MiniGridAdapter(gym.Wrapper):
         for x, y in cells:
             self.base.grid.set(x, y, make())
 
+    def _open_doors(self) -> None:
+        """Open every closed door that is not locked: toggling does nothing here, and an open
+        door is where MiniGrid's closed one takes a step to pass (MultiRoom); locked doors stay
+        shut, as walls."""
+        grid = self.base.grid
+        for obj in grid.grid:
+            if obj is not None and obj.type == "door" and not obj.is_locked:
+                obj.is_open = True
+
     def _sync(self) -> Layout:
         kinds = layout_kinds(self.base.grid)
         key = kinds.tobytes()
@@ -267,6 +279,7 @@ class MiniGridAdapter(gym.Wrapper):
         obs, _ = self.env.reset(seed=self.layout_seed, options=options)  # the same grid every time
         if seed is not None:
             self._rng = np.random.default_rng(seed)
+        self._open_doors()
         for kind, cells in self.edits:
             self._apply(kind, cells)
         self.layout = self._sync()
