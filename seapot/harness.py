@@ -182,10 +182,11 @@ def _library_worlds(job: Job) -> list[tuple[str, Any]]:
 def policy_library(job: Job, cache_dir: str | None = None):
     """BPR's library: the source world and the job's library worlds, solved and cross-scored."""
     from seapot.baselines.library import PolicyLibrary
+    from seapot.envs.contract import contract
 
     def build():
         tasks = _library_worlds(job)
-        return PolicyLibrary.build(tasks, tasks[0][1].unwrapped.max_steps)
+        return PolicyLibrary.build(tasks, contract(tasks[0][1]).max_steps)
 
     def save(lib, path):
         with open(path, "wb") as f:
