@@ -71,23 +71,38 @@ def side_cell(states: list[int]) -> tuple[int, int]:
     raise RuntimeError("no cell beside the route that only the side rays see")
 
 
-def detections(sensor: str, edit: tuple[int, int]) -> tuple[int, list[int], float]:
-    """(runs whose sensor detector fired, first firing step of each, mean return)."""
-    source_env = make(FOUR_ROOMS, sensor=sensor)
-    source = SourceKnowledge.from_model(source_env, np.random.default_rng(0))
+class FirstSeen:
+    """An event listener: counts the run's steps and notes the step of each sensor detection."""
+
+    def __init__(self) -> None:
+        self.t, self.seen = 0, []
+
+    def __call__(self, event) -> None:
+        if event.kind == "step":
+            self.t += 1
+        elif event.kind == "change_detected" and event.signal == "bocpd":
+            self.seen.append(self.t)
+
+
+def run_seeds(source, make_target) -> tuple[int, list[int], float]:
+    """(runs whose sensor detector fired, first firing step of each, mean return) of SEAPoT."""
     fired, first, returns = 0, [], []
     for seed in SEEDS:
-        target = make(FOUR_ROOMS, sensor=sensor, edits=[("wall", [edit])])
-        bus, seen, clock = EventBus(), [], [0]
-        bus.subscribe(lambda e: clock.__setitem__(0, clock[0] + 1) if e.kind == "step" else
-                      (seen.append(clock[0]) if e.kind == "change_detected" and e.signal == "bocpd" else None))
+        target, bus, watcher = make_target(), EventBus(), FirstSeen()
+        bus.subscribe(watcher)
         agent = make_agent("seapot", target, source=source, seed=seed, bus=bus)
         driver = Driver(target, agent, bus=bus, seed=seed)
         returns += [driver.run_episode()[0] for _ in range(EPISODES)]
-        if seen:
+        if watcher.seen:
             fired += 1
-            first.append(seen[0])
+            first.append(watcher.seen[0])
     return fired, first, float(np.mean(returns))
+
+
+def detections(sensor: str, edit: tuple[int, int]) -> tuple[int, list[int], float]:
+    """`run_seeds` on FourRooms with a wall block at `edit`."""
+    source = SourceKnowledge.from_model(make(FOUR_ROOMS, sensor=sensor), np.random.default_rng(0))
+    return run_seeds(source, lambda: make(FOUR_ROOMS, sensor=sensor, edits=[("wall", [edit])]))
 
 
 def watch_cost(sensor: str, states: list[int], calls: int = 20_000) -> float:
@@ -157,20 +172,9 @@ def house_side_cell(states: list[int]) -> tuple[int, int]:
 
 
 def house_detections(view: bool, block: tuple[int, int]) -> tuple[int, list[int], float]:
+    """`run_seeds` on the household with an obstacle at `block`."""
     source = SourceKnowledge.from_model(house(view), np.random.default_rng(0))
-    fired, first, returns = 0, [], []
-    for seed in SEEDS:
-        target = house(view, block)
-        bus, seen, clock = EventBus(), [], [0]
-        bus.subscribe(lambda e: clock.__setitem__(0, clock[0] + 1) if e.kind == "step" else
-                      (seen.append(clock[0]) if e.kind == "change_detected" and e.signal == "bocpd" else None))
-        agent = make_agent("seapot", target, source=source, seed=seed, bus=bus)
-        driver = Driver(target, agent, bus=bus, seed=seed)
-        returns += [driver.run_episode()[0] for _ in range(EPISODES)]
-        if seen:
-            fired += 1
-            first.append(seen[0])
-    return fired, first, float(np.mean(returns))
+    return run_seeds(source, lambda: house(view, block))
 
 
 def house_watch_cost(view: bool, states: list[int], calls: int = 20_000) -> float:
