@@ -18,7 +18,7 @@ from seapot.exceptions import ConfigError  # noqa: E402
 from seapot.registry import make_agent  # noqa: E402
 from seapot.source import SourceKnowledge  # noqa: E402
 
-from tests.test_env_contract import Scripted  # noqa: E402
+from scripted import Scripted  # noqa: E402
 
 
 def test_four_rooms_keeps_one_layout_whatever_the_reset_seed():
