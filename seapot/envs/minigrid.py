@@ -329,6 +329,17 @@ def to_plan(kinds: np.ndarray) -> list[str]:
     return ["".join(chars[int(kinds[x, y])] for x in range(kinds.shape[0])) for y in range(kinds.shape[1])]
 
 
+def to_world(adapter: MiniGridAdapter, name: str = "minigrid"):
+    """The adapter's current layout as a voxelhome `World` (walls, lava, doorways, the goal as
+    the landmark "goal"), and its start pose in voxelhome's headings: for `seapot serve` and
+    scenario files. Returns (world, (x, y, heading))."""
+    from voxelhome.house import House
+
+    world = House(name=name, plan=to_plan(adapter.layout.kinds), landmarks={"*": "goal"}).build()
+    x, y, d = adapter.start_pose
+    return world, (x, y, voxelhome_heading(d))
+
+
 def voxelhome_heading(direction: int) -> int:
     """voxelhome's heading (0 north, 1 east, 2 south, 3 west) of a MiniGrid dir (0 east ...)."""
     return (int(direction) + 1) % 4

@@ -239,9 +239,7 @@ class _Loader:
 
     def minigrid(self, sec: Section, name: str):
         """A MiniGrid layout as a voxelhome world: its walls, lava and doors, the goal as the
-        landmark "goal", its start pose and its step limit (seapot.envs.minigrid.to_plan)."""
-        from voxelhome.house import House
-
+        landmark "goal", its start pose and its step limit (seapot.envs.minigrid.to_world)."""
         from seapot.exceptions import ConfigError
 
         env_id = sec.string("minigrid")
@@ -249,16 +247,15 @@ class _Loader:
         try:
             import gymnasium as gym
 
-            from seapot.envs.minigrid import make, to_plan, voxelhome_heading
+            from seapot.envs.minigrid import make, to_world
 
             adapter = make(env_id, layout_seed=seed)
         except ConfigError as exc:
             raise sec.error("minigrid", str(exc)) from None
         except gym.error.Error as exc:
             raise sec.error("minigrid", f"{show(env_id)} is not a MiniGrid env id ({exc})") from None
-        x, y, d = adapter.start_pose
-        world = House(name=name, plan=to_plan(adapter.layout.kinds), landmarks={"*": "goal"}).build()
-        return world, (x, y, voxelhome_heading(d)), int(adapter.base.max_steps)
+        world, start = to_world(adapter, name)
+        return world, start, int(adapter.base.max_steps)
 
     # -- [task] -------------------------------------------------------------------------------
     def task(self, sec: Section, world, mission_start):
