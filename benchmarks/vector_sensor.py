@@ -8,6 +8,10 @@ fired, the step of the run at which it first did, and the mean return (the chang
 touch the route, so detecting it costs exploration and buys nothing here). A second case
 puts the block on the route (the shut doorway), where every sensor should see it.
 
+"count" rows: the alternative design, one detector per pose fed the count of components that
+differ from the source's mean reading there (`CountMonitor`, here only), against one detector
+per component (what `seapot.change.ChangeMonitor` does).
+
 Cost: `ChangeMonitor.watch` per call, the same 20,000 (state, reading) pairs along the route
 for each sensor, in microseconds, and the ratio against the scalar distance sensor measured
 in the same run.
@@ -31,6 +35,7 @@ from seapot.source import SourceKnowledge
 from seapot.transfer import SeapotConfig, _detector_settings
 
 FOUR_ROOMS = "MiniGrid-FourRooms-v0"
+SIDE = (2, 12)  # what `side_cell` finds on the route (checked in `main`)
 SENSORS = ("distance", "rays", "view")
 SEEDS = range(5)
 EPISODES = 5
@@ -71,6 +76,40 @@ def side_cell(states: list[int]) -> tuple[int, int]:
     raise RuntimeError("no cell beside the route that only the side rays see")
 
 
+class CountMonitor(ChangeMonitor):
+    """The alternative measured against one detector per component: one detector per pose fed
+    a summary, the count of components that differ from the source's mean reading there (by
+    more than 3 source standard deviations, at least 0.5)."""
+
+    def __init__(self, *args) -> None:
+        super().__init__(*args)
+        self._reference: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # pose -> source mean, tolerance
+
+    def _watch_vector(self, state: int, features: np.ndarray) -> bool:
+        pose = state // self.slices.k
+        x = np.asarray(features, dtype=np.float64)
+        if pose not in self.detector:
+            history = self.source.sensor_history(state)
+            if len(history):
+                mean, tol = history.mean(axis=0), np.maximum(3.0 * history.std(axis=0), 0.5)
+                self.detector.prime(pose, (np.abs(history - mean) > tol).sum(axis=1))
+                self._reference[pose] = mean, tol
+        ref = self._reference.get(pose)
+        count = float((np.abs(x - ref[0]) > ref[1]).sum()) if ref is not None else 0.0
+        reading = self.detector.update(pose, count)
+        self.last_probability[int(state)] = float(reading.probability)
+        self._before = self.recent.get(pose, x)
+        self.recent[pose] = 0.8 * self._before + 0.2 * x
+        return bool(reading.detected)
+
+
+def _count_monitor(agent):
+    """Swap the agent's change monitor for a `CountMonitor` with the same settings."""
+    old = agent.monitor
+    agent.monitor = CountMonitor(agent.source, agent.slices, old.signals, old.detector.settings)
+    return agent
+
+
 class FirstSeen:
     """An event listener: counts the run's steps and notes the step of each sensor detection."""
 
@@ -84,13 +123,16 @@ class FirstSeen:
             self.seen.append(self.t)
 
 
-def run_seeds(source, make_target) -> tuple[int, list[int], float]:
-    """(runs whose sensor detector fired, first firing step of each, mean return) of SEAPoT."""
+def run_seeds(source, make_target, count: bool = False) -> tuple[int, list[int], float]:
+    """(runs whose sensor detector fired, first firing step of each, mean return) of SEAPoT
+    (with `count`, its monitor swapped for a `CountMonitor`)."""
     fired, first, returns = 0, [], []
     for seed in SEEDS:
         target, bus, watcher = make_target(), EventBus(), FirstSeen()
         bus.subscribe(watcher)
         agent = make_agent("seapot", target, source=source, seed=seed, bus=bus)
+        if count:
+            _count_monitor(agent)
         driver = Driver(target, agent, bus=bus, seed=seed)
         returns += [driver.run_episode()[0] for _ in range(EPISODES)]
         if watcher.seen:
@@ -99,17 +141,18 @@ def run_seeds(source, make_target) -> tuple[int, list[int], float]:
     return fired, first, float(np.mean(returns))
 
 
-def detections(sensor: str, edit: tuple[int, int]) -> tuple[int, list[int], float]:
+def detections(sensor: str, edit: tuple[int, int], count: bool = False) -> tuple[int, list[int], float]:
     """`run_seeds` on FourRooms with a wall block at `edit`."""
     source = SourceKnowledge.from_model(make(FOUR_ROOMS, sensor=sensor), np.random.default_rng(0))
-    return run_seeds(source, lambda: make(FOUR_ROOMS, sensor=sensor, edits=[("wall", [edit])]))
+    return run_seeds(source, lambda: make(FOUR_ROOMS, sensor=sensor, edits=[("wall", [edit])]), count)
 
 
-def watch_cost(sensor: str, states: list[int], calls: int = 20_000) -> float:
+def watch_cost(sensor: str, states: list[int], calls: int = 20_000, count: bool = False) -> float:
     """Microseconds per `ChangeMonitor.watch` over the route's states (source readings)."""
     env = make(FOUR_ROOMS, sensor=sensor)
     source = SourceKnowledge.from_model(env, np.random.default_rng(0))
-    monitor = ChangeMonitor(source, TaskSlices(source, 1), ("bocpd",), _detector_settings(SeapotConfig(), env))
+    kind = CountMonitor if count else ChangeMonitor
+    monitor = kind(source, TaskSlices(source, 1), ("bocpd",), _detector_settings(SeapotConfig(), env))
     seq = np.resize(np.asarray(states), calls)
     feats = env.sensor_readings(seq)
     for s, f in zip(seq[:500], feats[:500]):  # compile and prime outside the timing
@@ -118,6 +161,28 @@ def watch_cost(sensor: str, states: list[int], calls: int = 20_000) -> float:
     for s, f in zip(seq, feats):
         monitor.watch(int(s), f)
     return (time.perf_counter() - t) / calls * 1e6
+
+
+def main_noise() -> None:
+    """Per component against the count, on noisy readings: alarms in the unchanged layout, and
+    the side block."""
+    print(f"\nnoisy readings (Gaussian sensor_noise), FourRooms: runs of {len(SEEDS)} with a sensor "
+          "detection (first step), mean return")
+    print(f"{'noise':>5} {'sensor':12} {'unchanged layout':>22} {'side block':>22}")
+    for noise in (0.1, 0.3):
+        for sensor in SENSORS[1:]:
+            source = SourceKnowledge.from_model(make(FOUR_ROOMS, sensor=sensor, sensor_noise=noise),
+                                                np.random.default_rng(0))
+            for count in (False, True):
+                cells = []
+                for edits in ((), [("wall", [SIDE])]):
+                    fired, first, ret = run_seeds(
+                        source, lambda e=edits, s=sensor, n=noise: make(FOUR_ROOMS, sensor=s, sensor_noise=n, edits=e),
+                        count)
+                    step = f"{int(np.median(first))}" if first else "-"
+                    cells.append(f"{fired}/{len(SEEDS)} ({step}) {ret:6.1f}")
+                name = f"{sensor}, count" if count else sensor
+                print(f"{noise:>5} {name:12} {cells[0]:>22} {cells[1]:>22}")
 
 
 # ---- voxelhome: the distance against the viewpoint (3 x 3 blocks ahead) ------------------------
@@ -220,22 +285,26 @@ def main() -> None:
     source = SourceKnowledge.from_model(env, np.random.default_rng(0))
     states = route(env, source)
     side = side_cell(states)
+    assert side == SIDE, side
     print(f"FourRooms seed 0: route of {len(states)} states; block beside it at {side}; "
           f"{len(SEEDS)} seeds x {EPISODES} episodes of seapot")
-    print(f"{'sensor':9} {'F':>3} {'side: fired':>12} {'first step':>11} {'mean return':>12} "
+    print(f"{'sensor':12} {'F':>3} {'side: fired':>12} {'first step':>11} {'mean return':>12} "
           f"{'doorway: fired':>15} {'first step':>11} {'watch us':>9} {'x scalar':>9}")
     base = None
-    for sensor in SENSORS:
-        f_side, first_side, ret_side = detections(sensor, side)
-        f_door, first_door, _ = detections(sensor, (9, 12))
-        cost = watch_cost(sensor, states)
+    rows = [(sensor, False) for sensor in SENSORS] + [(sensor, True) for sensor in SENSORS[1:]]
+    for sensor, count in rows:
+        f_side, first_side, ret_side = detections(sensor, side, count)
+        f_door, first_door, _ = detections(sensor, (9, 12), count)
+        cost = watch_cost(sensor, states, count=count)
         base = cost if base is None else base
         width = make(FOUR_ROOMS, sensor=sensor).sensor_readings([0]).shape[1]
         med = lambda xs: f"{int(np.median(xs))}" if xs else "-"  # noqa: E731
-        print(f"{sensor:9} {width:>3} {f_side:>9}/{len(SEEDS)} {med(first_side):>11} {ret_side:>12.1f} "
+        name = f"{sensor}, count" if count else sensor
+        print(f"{name:12} {width:>3} {f_side:>9}/{len(SEEDS)} {med(first_side):>11} {ret_side:>12.1f} "
               f"{f_door:>12}/{len(SEEDS)} {med(first_door):>11} {cost:>9.2f} {cost / base:>9.2f}")
 
 
 if __name__ == "__main__":
     main()
+    main_noise()
     main_house()
