@@ -163,6 +163,21 @@ def watch_cost(sensor: str, states: list[int], calls: int = 20_000, count: bool 
     return (time.perf_counter() - t) / calls * 1e6
 
 
+def main_opened() -> None:
+    """The wall_opened case (docs/results/minigrid.md) under both designs: returns of 10 episodes."""
+    from seapot.envs.minigrid_cases import build_case
+
+    print("\nwall_opened (rays), seed 0, returns of 10 episodes:")
+    for count in (False, True):
+        source_env, target = build_case("wall_opened")
+        source = SourceKnowledge.from_model(source_env, np.random.default_rng(0))
+        agent = make_agent("seapot", target, source=source, seed=0)
+        if count:
+            _count_monitor(agent)
+        driver = Driver(target, agent, seed=0)
+        print(f"  {'count' if count else 'per component':14}", [driver.run_episode()[0] for _ in range(10)])
+
+
 def main_noise() -> None:
     """Per component against the count, on noisy readings: alarms in the unchanged layout, and
     the side block."""
@@ -306,5 +321,6 @@ def main() -> None:
 
 if __name__ == "__main__":
     main()
+    main_opened()
     main_noise()
     main_house()
