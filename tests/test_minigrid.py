@@ -66,6 +66,13 @@ def test_lava_ends_the_episode_as_a_failure():
     assert (reward, steps, success) == (20 - 12, 13, True)
 
 
+def test_a_bare_minigrid_env_says_to_wrap_it():
+    bare = gym.make("MiniGrid-Empty-8x8-v0")
+    with pytest.raises(ConfigError, match="MiniGridAdapter") as err:
+        make_agent("seapot", bare, seed=0)
+    assert "\n" not in str(err.value)
+
+
 def test_edits_are_checked_and_kept_across_resets():
     env = make("MiniGrid-FourRooms-v0")
     env.edit("wall", [DOORWAY])

@@ -220,10 +220,11 @@ class EnvContract:
         """The env's true model as a `TabularMDP` (current world).
 
         Raises:
-            ConfigError: the env has no model and no simulator.
+            ConfigError: the env has no state index, or no model and no simulator.
         """
         from seapot.mdp import TabularMDP
 
+        self.n_states  # noqa: B018 -- a model needs a state index: say first if there is none
         table = self._get("transition_table")
         if callable(table):
             return TabularMDP.from_transition_table(table())
