@@ -79,7 +79,7 @@ class ChangeMonitor:
         return bool(reading.detected)
 
     def _watch_vector(self, state: int, features: np.ndarray) -> bool:
-        """`watch` for a vector sensor: every component to its own detector, in one batch."""
+        """`watch` for a vector sensor: every component to its own detector (key pose * F + j)."""
         pose = state // self.slices.k
         keys = pose * self.width + self._lanes
         if pose * self.width not in self.detector:
