@@ -342,14 +342,14 @@ class TargetModel:
 
 def auto_m_new(source, miss: float = 0.05) -> int:
     """How many samples make a pair of new ground known, read off the source's noise: the
-    fewest m for which the usual outcome (the source's likeliest, on average over its pairs,
-    probability p) is missed by all m samples with probability (1 - p)^m <= `miss`. One
+    fewest m for which the usual outcome (the source's likeliest, probability p, the median
+    over its pairs) is missed by all m samples with probability (1 - p)^m <= `miss`. One
     sample taken as the truth where it was a slip makes a way look shut for good: 2 in
-    voxelhome's 80/20 houses, 4 on the slippery 4x4 lake (0.56), 1 where moves are certain."""
+    voxelhome's 80/20 houses, 8 on a slippery lake (thirds), 1 where moves are certain."""
     tried = source.tried()
     if not tried.any():
         return 5
-    p = float(source.as_mdp().prob.max(axis=2)[tried].mean())
+    p = float(np.median(source.as_mdp().prob.max(axis=2)[tried]))
     if p >= 1.0 - 1e-9:
         return 1
     return max(1, int(np.ceil(np.log(miss) / np.log(1.0 - p))))

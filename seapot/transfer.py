@@ -75,7 +75,7 @@ class SeapotConfig:
         regrow: the paper's remedy for a sub-space too small: when the composed policy comes
             back to a change it has already left, or meets one where its local policy has no
             action, the sub-space is extracted again with n one larger (up to `n_max`).
-        n_max: the largest n regrowing and widening reach.
+        n_max: the largest n regrowing and widening reach (n, if n is larger).
         widen: when the target model's value at a state falls more than this fraction of the
             source value's span below the source value there, the knowledge is not enough:
             pairs the source saw stay put are hoped open, ring by ring (`seapot.widening`);
@@ -89,7 +89,7 @@ class SeapotConfig:
         m_new: the known threshold on new ground, states the source never acted in (a removed
             obstacle's cell, a hole that is gone), where no source prior backs one sample up;
             0: read off the source's noise (`seapot.target_model.auto_m_new`: 2 in voxelhome's
-            80/20 houses, 4 on the slippery 4x4 lake, 1 where moves are certain).
+            80/20 houses, 8 on a slippery lake, 1 where moves are certain).
         explore_epsilon: random-action rate of the Q-learning and epsilon-greedy explorers.
         actions: A', the actions a sub-space may use; None: the env's `navigation_actions`
             (voxelhome: forward, turn left, turn right), or every action.
@@ -146,7 +146,7 @@ class SeapotConfig:
         object.__setattr__(self, "signals", signals)
         need(0.0 <= self.active_epsilon <= 1.0, f"active_epsilon must be in [0, 1], got {self.active_epsilon!r}")
         need(self.active_per in ("step", "cycle"), f"active_per must be 'step' or 'cycle', got {self.active_per!r}")
-        need(isinstance(self.n_max, int) and self.n_max >= self.n, f"n_max must be an int >= n, got {self.n_max!r}")
+        need(isinstance(self.n_max, int) and self.n_max >= 1, f"n_max must be an int >= 1, got {self.n_max!r}")
         need(self.opened in ("hope", "explore"), f"opened must be 'hope' or 'explore', got {self.opened!r}")
         need(self.widen is None or (isinstance(self.widen, (int, float)) and self.widen > 0),
              f"widen must be a positive fraction or None, got {self.widen!r}")
@@ -190,11 +190,13 @@ class SeapotAgent:
                  rng: np.random.Generator, bus: EventBus | None = None, env=None) -> None:
         self.source, self.config, self.rng = source, config, rng
         self.bus = bus if bus is not None else EventBus()
-        base_env = getattr(env, "unwrapped", env)
+        from seapot.envs.contract import contract
+
+        terms = contract(env)  # what the env says of itself (seapot.envs.contract)
         S, A = source.n_states, source.n_actions
-        k = int(getattr(base_env, "task_slices", 1) or 1) if config.share_dynamics else 1
+        k = terms.task_slices if config.share_dynamics else 1
         self.slices = TaskSlices(source, k)
-        nav = config.actions or getattr(base_env, "navigation_actions", None)
+        nav = config.actions or terms.navigation_actions
         self.actions = np.asarray(nav if nav is not None else range(A), dtype=np.int64)
         width = int(np.diff(source.reach_ptr).max(initial=1))
         self.model = TargetModel(source, Experience(self.slices, width), gamma=config.gamma, actions=self.actions,
@@ -216,11 +218,11 @@ class SeapotAgent:
         self._mode = "source"
         self.exploration_steps = 0
         self.changes_detected = 0
-        opens = getattr(base_env, "successor_if_open", None)
+        opens = terms.successor_if_open
         self.widening = None
         if config.widen is not None and config.target_model and opens is not None:
             self.widening = Widening(self.model, self.reach, self.source_value, self.actions, opens,
-                                     loss=config.widen, n=config.n, n_max=config.n_max)
+                                     loss=config.widen, n=config.n, n_max=max(config.n_max, config.n))
         self._cycle = True  # a cycle of Algorithm 1 starts: active exploration may be drawn
         self._left: set[int] = set()  # solved regions whose closure the agent left this episode
 
@@ -265,11 +267,7 @@ class SeapotAgent:
         if self.config.regrow:
             self._left.update(r.id for r in self.regions
                               if r.phase is Phase.SOLVED and s in r.sub and s2 not in r.sub)
-        learning_new_ground = not self.model.visited[s] and not self.model.known(s, a, self.config.m)
         verdict = self.model.observe(s, a, float(reward), s2, bool(done))
-        if learning_new_ground and self.widening is not None and self.config.opened == "hope" \
-                and self.model.known_mask(np.array([s]), self.config.m)[0, self.actions].all():
-            self.widening.arrived(s)  # new ground known: is it worth entering from elsewhere?
         if self.widening is not None:
             self.widening.observe(s, a, s2)
             if verdict != Verdict.EXPECTED and not done:
@@ -336,7 +334,7 @@ class SeapotAgent:
             return None
         self._left.discard(holder.id)
         self.bus.emit(ChangeDetected(self.episode, self.t, state, 1.0, "again"))
-        if holder.sub.n >= self.config.n_max:
+        if holder.sub.n >= max(self.config.n_max, self.config.n):
             holder.reopen()
             self._open_stale = True
             return holder
@@ -414,13 +412,16 @@ class SeapotAgent:
 
 
 def _detector_settings(config: SeapotConfig, env) -> DetectorSettings | None:
-    """Sensor detector settings scaled to the env's distance sensor, with the config's overrides."""
+    """Sensor detector settings scaled to the env's sensor (its contract's noise and range),
+    with the config's overrides."""
     if "bocpd" not in config.signals:
         return None
-    base = getattr(env, "unwrapped", env)
+    from seapot.envs.contract import contract
+
     settings = DetectorSettings()
-    if base is not None and hasattr(base, "sensor_range") and getattr(base, "sensor_noise", 0) > 0:
-        settings = settings_for_sensor(base.sensor_noise, 0.0, base.sensor_range)
+    sensor = contract(env).sensor
+    if sensor is not None and sensor.range is not None and sensor.noise > 0:
+        settings = settings_for_sensor(sensor.noise, 0.0, sensor.range)
     return dataclasses.replace(settings, **(config.detector or {}))
 
 

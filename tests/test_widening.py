@@ -167,7 +167,7 @@ def test_m_new_is_read_off_the_sources_noise():
     household = SourceKnowledge.from_model(gym.make("voxelhome/HouseholdNav-v0"), np.random.default_rng(0))
     assert auto_m_new(household) == 2  # 80/20: both samples slips in 4% of pairs
     lake = SourceKnowledge.from_model(gym.make("FrozenLake-v1", is_slippery=True), np.random.default_rng(0))
-    assert auto_m_new(lake) == 4  # thirds, two outcomes at the edges: the likeliest has 0.56 on average
+    assert auto_m_new(lake) == 8  # thirds: (2/3)^8 = 0.04
     assert auto_m_new(SourceKnowledge.from_model(gym.make("FrozenLake-v1", is_slippery=False),
                                                  np.random.default_rng(0))) == 1
 
