@@ -152,3 +152,16 @@ def test_prime_many_equals_priming_one_state_at_a_time():
     np.testing.assert_allclose(a.probability, b.probability, rtol=1e-12, atol=1e-15)
     for s in histories:
         np.testing.assert_array_equal(one.run_length_posterior(s)[0], many.run_length_posterior(s)[0])
+
+
+def test_a_new_state_that_grows_the_bank_is_read_into_the_grown_store():
+    # Found by NUMBA_BOUNDSCHECK=1 after a heap corruption ("free(): invalid next size") in
+    # the paper's variant on 8,000 unpooled states: `update` took the store's arrays before
+    # a new state's slot grew them, so the kernel wrote past the old arrays' end.
+    bank = DetectorBank(DetectorSettings())
+    for state in range(1100):  # past the first capacity (1024), none primed
+        bank.update(state, 2.5)
+    for state in (1023, 1024, 1099):
+        _, mass = bank.run_length_posterior(state)
+        assert np.isclose(np.sum(mass), 1.0), (state, mass)
+        assert bank.update(state, 2.5).run_length >= 0

@@ -75,8 +75,9 @@ class DetectorBank:
         """
         if not math.isfinite(x):
             raise ConfigError(f"reading {x!r} at state {state}: expected a finite number")
+        slot = self._slot(state)  # first: a new state may grow the store (new arrays)
         s = self._store
-        p, r, fired, _ = k.update_one(s.post, s.meta, self._slot(state), float(x), s.cfg,
+        p, r, fired, _ = k.update_one(s.post, s.meta, slot, float(x), s.cfg,
                                       s.table, self.settings.confirm, self.settings.window,
                                       self._scratch)
         return ChangeReading(p, fired, r)
