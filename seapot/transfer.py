@@ -37,7 +37,7 @@ from seapot.explorers import EXPLORERS, ExplorerContext, make_explorer
 from seapot.potentials import POTENTIALS, make_potential
 from seapot.region import Phase, Region
 from seapot.subspace import Reachability, Subspace, closure, extract_subspace, frontier
-from seapot.target_model import TargetModel, Verdict
+from seapot.target_model import TargetModel
 from seapot.widening import Widening
 
 _DETECTOR_KEYS = ("run_cap", "confirm", "window", "threshold", "rearm", "prune")
@@ -270,7 +270,7 @@ class SeapotAgent:
         verdict = self.model.observe(s, a, float(reward), s2, bool(done))
         if self.widening is not None:
             self.widening.observe(s, a, s2)
-            if verdict != Verdict.EXPECTED and not done:
+            if not done:  # a few array reads: the value may fall short without a new verdict
                 self._check_short(s2)
         if self.current is not None:
             self._explore_step(self.current, s, a, float(reward), s2, bool(done))

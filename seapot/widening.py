@@ -41,9 +41,9 @@ class Widening:
         loss: the shortfall, as a fraction of V_S's span, that says the knowledge is not enough.
         n, n_max: the first ring's closure size, and the largest.
         grow: the next ring is drawn when, even with the hopes left, the value where the agent
-            stands is short by more than this fraction of the span (0.25: the two-rooms
-            opening of benchmarks/agent.py is found in a first episode of -43 on average over
-            6 seeds, against -93 waiting on `patience` alone).
+            stands is short by more than this fraction of the span, n steps after the last
+            (0.25: the two-rooms opening of benchmarks/agent.py is found in a first episode of
+            -43 on average over 6 seeds, against -93 waiting on `patience` alone).
         patience: steps without a hope tried after which the hopes left are taken as not
             worth going for, and the next ring is drawn.
 
@@ -84,8 +84,9 @@ class Widening:
             self.source_value[state] - self.model.value[state] > threshold
 
     def check(self, state: int) -> bool:
-        """Start rings at `state` if its value fell short (and none are being drawn)."""
-        if self.centre is None and self.short(state):
+        """Start rings at `state` if its value fell short (and no shortfall is being searched:
+        an active ring gives way)."""
+        if (self.centre is None or self.forced) and self.short(state):
             return self.start(state)
         return False
 
@@ -120,11 +121,14 @@ class Widening:
             else:
                 self.n += 1
                 self._ring()
-        elif self.forced and self.idle > self.patience:  # active: the hopes left are not taken up
-            self.stop()
-        elif not self.forced and (self.short(s2, self.grow) or self.idle > self.patience):
-            # even with the hopes left, the value here is short: they are not worth going for
+        elif (self.forced or self.n >= self.n_max) and self.idle > self.patience:
+            self.stop()  # the hopes left are not taken up, and there is no wider ring to draw
+        elif not self.forced and self.n < self.n_max and (
+                (self.short(s2, self.grow) and self.idle >= self.n) or self.idle > self.patience):
+            # even with the hopes left, the value here is short (and the agent had n steps to
+            # go for them): they are not worth going for
             self.n += 1
+            self.idle += 1
             self._ring()
         else:
             self.idle += 1
@@ -174,5 +178,8 @@ class Widening:
             if self.forced:
                 break
             self.n += 1
+        if self.pending and not self.forced:
+            self.n = self.n_max  # nothing new to hope for: the hopes left stay until not taken up
+            return False
         self.stop()  # nothing left to hope for within n_max
         return False
