@@ -320,8 +320,17 @@ class TargetModel:
         return int(top[rng.integers(top.size)])
 
     def greedy_policy(self, prefer: np.ndarray) -> np.ndarray:
-        """The greedy action of every state, the preferred one (the source's) on ties."""
-        q = planning.q_values(self.arrays, self.value, self.gamma)
+        """The greedy action of every state, the preferred one (the source's) on ties; of the
+        model without its hopes (`hope`): a wall hoped open and not yet tried is a wall."""
+        arrays, value = self.arrays, self.value
+        if self.hoped.any():
+            K = self.src_succ.shape[2]
+            succ, cont, rsa = arrays.succ.copy(), arrays.cont.copy(), arrays.rsa.copy()
+            for x, b in zip(*np.nonzero(self.hoped)):
+                succ[x, b, :K], succ[x, b, K:], cont[x, b, K:] = self.src_succ[x, b], 0, 0.0
+            arrays = planning.PlanningArrays(succ, cont, rsa, arrays.order)
+            value, _ = planning.value_iteration(arrays, gamma=self.gamma, value0=self.value.copy())
+        q = planning.q_values(arrays, value, self.gamma)
         keep = q[np.arange(self.n_states), prefer] >= q.max(axis=1) - self.tie
         return np.where(keep, prefer, q.argmax(axis=1))
 

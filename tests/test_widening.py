@@ -202,3 +202,16 @@ def test_no_run_stays_trapped_behind_walls_opened_two_deep():
         driver = Driver(env, agent, seed=seed)
         returns = [driver.run_episode()[0] for _ in range(60)]
         assert np.mean(returns[-10:]) > 0, (seed, returns[-10:])  # the optimum is 9.6
+
+
+def test_the_final_policy_is_the_model_without_its_hopes():
+    # A wall hoped open and not yet tried draws the agent to try it, but the policy it ends
+    # with (scored exactly in docs/results/agent.md) takes it as the wall it may still be.
+    source, env = _case(_house("walled", (7,)))
+    u = env.unwrapped
+    model = TargetModel(source, Experience(TaskSlices(source, 1), 3), actions=np.array([0, 1, 2]))
+    x = u.encode(u._cell_index(5, 3), 1, 0, 0)
+    before = model.greedy_policy(source.source_policy)
+    model.hope(np.array([x]), 0, np.array([u.encode(u._cell_index(7, 3), 1, 0, 0)]))
+    assert model.greedy(x, int(source.source_policy[x])) == 0  # it goes for the hope
+    assert np.array_equal(model.greedy_policy(source.source_policy), before)
