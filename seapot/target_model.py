@@ -262,11 +262,13 @@ class TargetModel:
                 continue
             self.hoped[y, a] = False
             if still_blocked and not self.patched[y, a]:
-                K = self.src_succ.shape[2]
-                self.arrays.succ[y, a, :K] = self.src_succ[y, a]
-                self.arrays.succ[y, a, K:], self.arrays.cont[y, a, K:] = 0, 0.0
-                self._reread(y, a)
+                self._unhoped_row(self.arrays.succ, y, a)
                 self.sweeper.push(y)
+
+    def _unhoped_row(self, succ: np.ndarray, y: int, a: int) -> None:
+        """Put (y, a)'s source successors back in `succ`: a hope changed only those (the
+        shares, rewards and ends of its row are the source's throughout)."""
+        succ[y, a, :self.src_succ.shape[2]] = self.src_succ[y, a]
 
     def _arrive(self, t: int, done: bool, delta: float) -> None:
         """Arriving at `t` now ends (or not) and pays `delta` more: re-read every row into it.
@@ -324,11 +326,10 @@ class TargetModel:
         model without its hopes (`hope`): a wall hoped open and not yet tried is a wall."""
         arrays, value = self.arrays, self.value
         if self.hoped.any():
-            K = self.src_succ.shape[2]
-            succ, cont, rsa = arrays.succ.copy(), arrays.cont.copy(), arrays.rsa.copy()
+            succ = arrays.succ.copy()
             for x, b in zip(*np.nonzero(self.hoped)):
-                succ[x, b, :K], succ[x, b, K:], cont[x, b, K:] = self.src_succ[x, b], 0, 0.0
-            arrays = planning.PlanningArrays(succ, cont, rsa, arrays.order)
+                self._unhoped_row(succ, int(x), int(b))
+            arrays = planning.PlanningArrays(succ, arrays.cont, arrays.rsa, arrays.order)
             value, _ = planning.value_iteration(arrays, gamma=self.gamma, value0=self.value.copy())
         q = planning.q_values(arrays, value, self.gamma)
         keep = q[np.arange(self.n_states), prefer] >= q.max(axis=1) - self.tie

@@ -129,6 +129,11 @@ class SeapotConfig:
         to a change; active exploration drawn once per cycle with epsilon 0.1."""
         return cls(**{**PAPER, **overrides})
 
+    @property
+    def largest_n(self) -> int:
+        """The largest closure regrowing and widening reach: `n_max`, or n if that is larger."""
+        return max(self.n_max, self.n)
+
     def __post_init__(self) -> None:
         def need(ok: bool, what: str) -> None:
             if not ok:
@@ -222,7 +227,7 @@ class SeapotAgent:
         self.widening = None
         if config.widen is not None and config.target_model and opens is not None:
             self.widening = Widening(self.model, self.reach, self.source_value, self.actions, opens,
-                                     loss=config.widen, n=config.n, n_max=max(config.n_max, config.n))
+                                     loss=config.widen, n=config.n, n_max=config.largest_n)
         self._cycle = True  # a cycle of Algorithm 1 starts: active exploration may be drawn
         self._left: set[int] = set()  # solved regions whose closure the agent left this episode
 
@@ -334,7 +339,7 @@ class SeapotAgent:
             return None
         self._left.discard(holder.id)
         self.bus.emit(ChangeDetected(self.episode, self.t, state, 1.0, "again"))
-        if holder.sub.n >= max(self.config.n_max, self.config.n):
+        if holder.sub.n >= self.config.largest_n:
             holder.reopen()
             self._open_stale = True
             return holder
