@@ -41,6 +41,30 @@ from seapot.events import Event, EventBus
 from seapot.exceptions import ConfigError
 
 FINAL_EPISODES = 10  # "final" measures average this many last episodes of a run (all, if fewer)
+_PACKAGES = ("seapot", "voxelhome")
+_fingerprint: str | None = None
+
+
+def code_fingerprint() -> str:
+    """A hash of the agent's and simulator's sources (the .py and data files of seapot and
+    voxelhome): stored runs and cached artifacts carry it, so a changed agent never reuses runs
+    of the old one. It needs no git (an installed package has the same files)."""
+    global _fingerprint
+    if _fingerprint is None:
+        import importlib.util
+
+        h = hashlib.sha1()
+        for pkg in _PACKAGES:
+            spec = importlib.util.find_spec(pkg)
+            root = Path(spec.origin).parent if spec and spec.origin else None
+            if root is None:
+                continue
+            for path in sorted(p for p in root.rglob("*") if p.is_file() and "__pycache__" not in p.parts
+                               and p.suffix not in (".pyc", ".nbi", ".nbc")):
+                h.update(f"{pkg}/{path.relative_to(root).as_posix()}\0".encode())
+                h.update(path.read_bytes())
+        _fingerprint = h.hexdigest()[:16]
+    return _fingerprint
 
 
 @dataclass(frozen=True)
@@ -126,6 +150,7 @@ _memo_lock = threading.Lock()
 def _artifact(kind: str, parts: Any, cache_dir: str | None, build: Callable[[], Any],
               save: Callable[[Any, Path], None], load: Callable[[Path], Any]) -> Any:
     """Memoised per process, cached on disk when `cache_dir` is usable, else built."""
+    parts = [parts, code_fingerprint()]  # a changed agent or simulator rebuilds what it made
     key = f"{kind}-" + hashlib.sha1(json.dumps(parts, sort_keys=True, default=list).encode()).hexdigest()[:16]
     with _memo_lock:
         if key in _memo:
@@ -413,13 +438,16 @@ def result_path(out_dir: str | os.PathLike, job: Job) -> Path:
 
 
 def load_result(out_dir: str | os.PathLike, job: Job) -> dict[str, Any] | None:
-    """A finished job's stored result, or None (missing, unreadable, or for other settings)."""
+    """A finished job's stored result, or None (missing, unreadable, for other settings, or made
+    by other code: its `code` is not this code's fingerprint)."""
     path = result_path(out_dir, job)
     try:
         data = json.loads(path.read_text())
     except (OSError, ValueError):
         return None
-    if data.get("key") != job.key or len(data.get("rewards", ())) != job.episodes:
+    if not isinstance(data, dict) or data.get("key") != job.key or data.get("code") != code_fingerprint():
+        return None
+    if len(data.get("rewards", ())) != job.episodes:
         return None
     return data
 
@@ -427,7 +455,7 @@ def load_result(out_dir: str | os.PathLike, job: Job) -> dict[str, Any] | None:
 def _store(out_dir: str | os.PathLike, job: Job, result: dict[str, Any]) -> None:
     path = result_path(out_dir, job)
     path.parent.mkdir(parents=True, exist_ok=True)
-    record = {"job": dataclasses.asdict(job), **result}
+    record = {"job": dataclasses.asdict(job), **result, "code": code_fingerprint()}
     tmp = path.with_suffix(".tmp")
     tmp.write_text(json.dumps(record, sort_keys=True))
     os.replace(tmp, path)

@@ -70,6 +70,30 @@ def task_difference(source, target, threshold: float = 0.5) -> TaskDifference:
     return TaskDifference(delta, jsd, threshold)
 
 
+
+def estimate_task_difference(source, env, episodes: int, rng: np.random.Generator,
+                             threshold: float = 0.5) -> TaskDifference:
+    """Delta as the paper's section 5 gets it: from a few target episodes, not exact tables.
+
+    "We run a few episodes of the target task to obtain an initial estimate of the transition
+    probabilities": `episodes` episodes of R-MAX learning in `env` (from nothing, so they try
+    what they meet), whose empirical model is compared with the source's
+    (`source.as_mdp()`, e.g. a `SourceKnowledge` learned by R-MAX) on the pairs both tried.
+    A pair seen a few times in a slippery world can look changed by chance (a single slip
+    outcome is far from an 80/20 distribution), so this estimate is biased upwards where the
+    target is sampled thinly; the claims report it beside the exact Delta.
+    """
+    from seapot.adapter import make_adapter
+    from seapot.rmax import RMaxAgent, run_episode
+
+    if episodes < 1:
+        raise ConfigError(f"estimating Delta needs at least one target episode, got {episodes}")
+    adapter = make_adapter(env)
+    agent = RMaxAgent(adapter.n_states, adapter.n_actions)
+    for i in range(episodes):
+        run_episode(env, agent, adapter, rng, episode=i)
+    return task_difference(source.as_mdp(), agent.model.empirical_mdp(), threshold)
+
 def diameter(subspace_size: np.ndarray | float, n_actions: int) -> np.ndarray:
     """The paper's diameter D = log_|A'| |S'| - 3, floored at 0 (the formula goes negative for
     sub-spaces smaller than |A'|^3 states, where no step is needed beyond the first)."""

@@ -29,13 +29,17 @@ def test_experiment_writes_csv_summary_figure_and_report(tmp_path, capsys):
     with open(out / "rewards.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     assert tuple(rows[0]) == CSV_COLUMNS
-    assert len(rows) == 3 * 2 * 2 * 3  # targets x methods x runs x episodes
+    assert len(rows) == 3 * 5 * 2 * 3  # targets x methods x runs x episodes
     assert {r["target"] for r in rows} == {"T2", "T3", "T4"}
     summary = json.loads((out / "summary.json").read_text())
     s = summary["task-difference"]
     assert s["verdict"] in ("supported", "partly supported", "not supported")
     t2 = s["results"]["per_env"]["taxi-nav"]["T2"]
-    assert {"mean", "low", "high", "n"} <= set(t2["transfer_gain"]) and t2["transfer_gain"]["n"] == 2
+    gain = t2["gain"]["SEAPoT"]  # the paper's algorithm minus no transfer, paired by run
+    assert {"mean", "low", "high", "wins", "losses", "p", "n"} <= set(gain) and gain["n"] == 2
+    assert set(t2["gain"]) == {"SEAPoT", "SEAPoT, this project's extensions", "no sub-spaces (target model, planning)",
+                               "model transfer"}
+    assert isinstance(t2["delta_estimated"], int)
     deltas = [s["results"]["per_env"]["taxi-nav"][t]["delta"] for t in ("T4", "T3", "T2")]
     assert deltas == sorted(deltas) and deltas[0] < deltas[-1]
     assert (out / "figures" / "claim5-task-difference.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -137,7 +141,7 @@ def test_ablation_table_has_every_variant_and_the_subspaces_each_signal_started(
 
 def test_regret_by_n_is_optimal_times_episodes_minus_the_rewards():
     claim, opt = CLAIMS["closure-size"], Options(runs=3, episodes=10, envs=("household",))
-    grows = _synthetic(claim, opt, lambda lab: -32.0 - 10 * int(lab.rsplit("= ", 1)[1]))
+    grows = _synthetic(claim, opt, lambda lab: -32.0 - 10 * int(lab.rsplit("= ", 1)[1]) if "= " in lab else -40.0)
     out = claim.analyse(grows)
     regret = out["per_env"]["household"]["regret"]
     assert regret["SEAPoT, n = 1"]["mean"] == pytest.approx(10 * 10 * 1 - 10 * 0.1, abs=1.0)
@@ -153,3 +157,115 @@ def test_runs_record_the_subspaces_each_signal_started():
     record = execute(job)
     assert record.subspaces > 0 and sum(record.started.values()) == record.subspaces
     assert set(record.started) <= {"bocpd", "model", "active"}
+
+
+def test_paired_statistics_read_runs_not_a_heavy_tailed_mean():
+    from seapot.experiments.stats import ahead, behind, mean_ci, paired
+
+    seapot = np.array([-300.0 + i for i in range(20)])
+    rmax = seapot - 40.0
+    rmax[0] = -8964.0  # one bad R-MAX run: a t interval of the mean difference crosses 0 without it
+    c = paired(seapot, rmax)
+    assert (c["wins"], c["losses"], c["ties"]) == (20, 0, 0) and c["p"] < 1e-5 and ahead(c) and not behind(c)
+    assert c["median"] == pytest.approx(40.0) and c["worst"] == pytest.approx(40.0)
+    mixed = paired(np.array([1.0, -1.0] * 10), np.zeros(20))
+    assert not ahead(mixed) and not behind(mixed) and mixed["p"] == 1.0
+    assert mean_ci(seapot - rmax)["low"] < paired(seapot, rmax)["low"]  # the bootstrap is not the t interval
+
+
+def test_negative_transfer_is_claimed_only_where_runs_are_behind():
+    """The old summary said "does not hurt" wherever an interval reached 0, also at a mean of -871."""
+    claim, opt = CLAIMS["task-difference"], Options(runs=6, episodes=4)
+    from seapot.experiments.claims import ArmResult, ClaimData
+
+    def data(t2_seapot):
+        arms = []
+        for arm in claim.all_arms(opt):
+            base = np.full((opt.runs, opt.episodes), -50.0)
+            if arm.method.method != "rmax":
+                base += 10.0 if arm.target.name != "T2" else 0.0
+                if arm.target.name == "T2" and arm.method.label == "SEAPoT":
+                    base = base + np.asarray(t2_seapot)[:, None]
+            arms.append(ArmResult(arm, base, np.ones_like(base, int), np.ones_like(base, bool),
+                                  np.full(opt.runs, np.nan), [{} for _ in range(opt.runs)]))
+        targets = {(a.arm.env, a.arm.target.name) for a in arms}
+        deltas = {("taxi-nav", "T4"): 2, ("taxi-nav", "T3"): 4, ("taxi-nav", "T2"): 40}
+        return ClaimData(claim, opt, arms, {t: -10.0 for t in targets}, deltas, dict(deltas))
+
+    behind_every_run = claim.analyse(data([-30.0, -31, -32, -33, -34, -35]))
+    assert behind_every_run["checks"]["negative transfer on the farthest target (paired)"]
+    assert "hurts the farthest" in behind_every_run["summary"] and behind_every_run["verdict"] == "supported"
+    one_bad_run = claim.analyse(data([-900.0, 1, 2, 3, 4, 5]))  # the mean is far below 0, the runs are not
+    assert not one_bad_run["checks"]["negative transfer on the farthest target (paired)"]
+    assert "does not clearly hurt the farthest" in one_bad_run["summary"]
+
+
+def test_claims_run_the_papers_algorithm_beside_the_default_and_no_subspace():
+    from seapot.experiments.claims import DEFAULT, MODEL_TRANSFER, NO_SUBSPACE, SEAPOT
+
+    assert SEAPOT.method == "seapot-paper" and DEFAULT.method == "seapot" and NO_SUBSPACE.method == "no_subspace"
+    opt = Options(runs=1, episodes=1)
+    for name, claim in CLAIMS.items():
+        methods = {a.method.method for a in claim.all_arms(opt)}
+        assert {"seapot-paper", "seapot", "no_subspace"} <= methods, name
+        if claim.number in (1, 4, 5):
+            assert MODEL_TRANSFER.method in methods, name
+    explorers = {(dict(a.method.params).get("explorer", "rmax"), dict(a.method.params).get("n", 3))
+                 for a in CLAIMS["exploration"].all_arms(opt) if a.method.method == "seapot-paper"}
+    assert explorers == {(k, n) for k in ("rmax", "qlearning", "random", "epsilon_greedy") for n in (3, 6)}
+
+
+def test_sources_are_exact_or_learned_and_the_ablation_has_both():
+    for kind in ("exact", "learned"):
+        opt = Options(runs=1, episodes=1, source=kind)
+        for arm in CLAIMS["learning-improvement"].all_arms(opt):
+            source = json.loads(arm.jobs(opt)[0].scenario).get("source", {})
+            assert ("learn_episodes" in source) == (kind == "learned")
+    opt = Options(runs=1, episodes=1)
+    learned = [a for a in CLAIMS["ablation"].all_arms(opt) if a.source_kind == "learned"]
+    assert {a.method.method for a in learned} == {"seapot-paper", "seapot"}
+    assert all(json.loads(a.jobs(opt)[0].scenario)["source"]["learn_episodes"] >= 100 for a in learned)
+    with pytest.raises(Exception, match="unknown source"):
+        Options(source="oracle")
+
+
+def test_estimated_task_difference_sees_the_far_target_as_farther():
+    from seapot.experiments.claims import ESTIMATE_EPISODES, make_env, scenario
+    from seapot.harness import Job, canonical, source_knowledge
+    from seapot.task_difference import estimate_task_difference
+
+    opt = Options(runs=1, episodes=1)
+    job = Job(canonical(scenario("taxi-nav", TASKS[0], opt, source_kind="learned")), "seapot")
+    source = source_knowledge(job)
+    est = {t.name: estimate_task_difference(source, make_env("taxi-nav", t, opt), ESTIMATE_EPISODES,
+                                            np.random.default_rng(5)).delta for t in TASKS}
+    assert est["T2"] > est["T4"] > 0
+
+
+def test_runs_of_other_code_are_run_again(tmp_path, monkeypatch):
+    import seapot.harness as harness
+
+    jobs = _jobs(runs=1, episodes=1, methods=("rmax",))
+    assert run_jobs(jobs, tmp_path, workers=1, progress=False).ran == 1
+    assert run_jobs(jobs, tmp_path, workers=1, progress=False).reused == 1
+    monkeypatch.setattr(harness, "_fingerprint", "another-agent")
+    again = run_jobs(jobs, tmp_path, workers=1, progress=False)
+    assert (again.ran, again.reused) == (1, 0)
+    assert json.loads(harness.result_path(tmp_path, jobs[0]).read_text())["code"] == "another-agent"
+
+
+def test_report_names_the_commit_and_a_modified_tree(monkeypatch):
+    import subprocess
+
+    from seapot.experiments import report
+
+    code = report.code_version()
+    try:
+        head = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True,
+                              cwd=report.Path(report.__file__).parent).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        pytest.skip("no git checkout")
+    assert code["commit"] == head and code["modified"] in (True, False)
+    assert (code["diff"] is not None) == code["modified"]
+    text = report.describe_code(code)
+    assert head in text and ("modified (diff sha1" in text) == code["modified"]

@@ -1,4 +1,4 @@
-"""`seapot experiment NAME`: reproduce a claim of the paper's section 7 (or `all` of them).
+"""`seapot experiment NAME`: reproduce a claim of the paper's section 7, a study, or `all` seven.
 
 Runs the claim's methods x environments x targets x runs (default 20) x episodes (default
 100) on the machine's cores, or on a Dask cluster with `--scheduler ADDRESS`; shows a
@@ -10,22 +10,23 @@ claim took.
 from __future__ import annotations
 
 import argparse
+import os
 import time
 from pathlib import Path
 
 from seapot.exceptions import ConfigError
 
 NAME = "experiment"
-HELP = "reproduce the paper's experiments (claims 1-5, or all) with statistics, figures and a report"
+HELP = "reproduce the paper's experiments (claims 1-5, studies 6-7, or all) with statistics, figures and a report"
 
-QUICK = {"runs": 3, "episodes": 12}
+QUICK = {"runs": 3, "episodes": 12, "source_episodes": 10}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from seapot.experiments.claims import CLAIMS
 
-    parser.add_argument("name", help=f"which claim or study: {', '.join(CLAIMS)}; all (the paper's claims, "
-                                     f"1-5) or studies (the ablation and the regret by n)")
+    parser.add_argument("name", help=f"which claim or study: {', '.join(CLAIMS)}; all (1-7: the report), "
+                                     f"claims (the paper's, 1-5) or studies (the ablation and the regret by n)")
     parser.add_argument("--runs", type=int, default=None, help="runs per arm (default 20, the paper's)")
     parser.add_argument("--episodes", type=int, default=None, help="episodes per run (default 100, the paper's)")
     parser.add_argument("--envs", default=None,
@@ -36,6 +37,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"a smoke run: {QUICK['runs']} runs x {QUICK['episodes']} episodes "
                              "(unless --runs/--episodes say otherwise)")
     parser.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
+    parser.add_argument("--source", choices=("exact", "learned"), default="exact",
+                        help="source knowledge: the source world solved (default) or learned by R-MAX")
+    parser.add_argument("--source-episodes", type=int, default=None,
+                        help="R-MAX episodes that learn each source task (default: each env's own, "
+                             f"seapot.experiments.claims.SOURCE_EPISODES; --quick: {QUICK['source_episodes']})")
     parser.add_argument("--max-steps", type=int, default=None,
                         help="per-episode step limit (default: the env's own, 10 x the house's cells)")
     parser.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
@@ -51,19 +57,26 @@ def run(args: argparse.Namespace) -> int:
     from seapot.harness import default_workers, make_pool, run_jobs
 
     if args.name == "all":
-        names = [n for n, c in CLAIMS.items() if c.in_all]
+        names = list(CLAIMS)
+    elif args.name == "claims":
+        names = [n for n, c in CLAIMS.items() if not c.study]
     elif args.name == "studies":
-        names = [n for n, c in CLAIMS.items() if not c.in_all]
+        names = [n for n, c in CLAIMS.items() if c.study]
     else:
         names = [get_claim(args.name).name]
     runs = args.runs if args.runs is not None else (QUICK["runs"] if args.quick else 20)
     episodes = args.episodes if args.episodes is not None else (QUICK["episodes"] if args.quick else 100)
     if runs < 1 or episodes < 1:
         raise ConfigError(f"--runs and --episodes must be at least 1, got {runs} and {episodes}")
+    source_episodes = args.source_episodes if args.source_episodes is not None else (
+        QUICK["source_episodes"] if args.quick else None)
+    if source_episodes is not None and source_episodes < 1:
+        raise ConfigError(f"--source-episodes must be at least 1, got {source_episodes}")
     if args.max_steps is not None and args.max_steps < 1:
         raise ConfigError(f"--max-steps must be at least 1, got {args.max_steps}")
     envs = tuple(e.strip() for e in args.envs.split(",") if e.strip()) if args.envs else None
-    opt = Options(runs=runs, episodes=episodes, envs=envs, seed=args.seed, max_steps=args.max_steps)
+    opt = Options(runs=runs, episodes=episodes, envs=envs, seed=args.seed, max_steps=args.max_steps,
+                  source=args.source, source_episodes=source_episodes)
     for name in names:
         CLAIMS[name].envs(opt)  # unknown environments fail before anything runs
     out = Path(args.out)
@@ -79,6 +92,7 @@ def run(args: argparse.Namespace) -> int:
         for name in names:
             claim = CLAIMS[name]
             t0 = time.perf_counter()
+            load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
             stats = run_jobs(claim.jobs(opt), out, workers=workers, scheduler=args.scheduler,
                              progress=not args.no_progress, desc=f"claim {claim.number} {name}", executor=pool)
             data = collect(claim, opt, stats.results, str(out / "cache"))
@@ -86,7 +100,8 @@ def run(args: argparse.Namespace) -> int:
             report.plot_claim(data, analysis, report.figure_path(out, data))
             seconds = time.perf_counter() - t0
             timing = {"seconds": round(seconds, 1), "ran": stats.ran, "reused": stats.reused,
-                      "compute_seconds": round(stats.compute_seconds, 1), "where": where.strip(), "code": code}
+                      "compute_seconds": round(stats.compute_seconds, 1), "where": where.strip(), "code": code,
+                      "load": None if load is None else round(load, 2)}
             before = earlier.get(name, {}).get("timing")
             if stats.ran == 0 and before and before.get("ran", 0) > 0:
                 timing = before  # a report rewritten from stored runs keeps the time they took

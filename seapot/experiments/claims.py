@@ -1,10 +1,26 @@
-"""The five claims of the paper's section 7: what each runs, and how each is measured.
+"""The paper's section 7 as seven experiments: what each runs, and how each is measured.
 
-Every claim is a set of arms (environment x target x method), each run `runs` times for
-`episodes` episodes with the paper's rewards (-1 a step, +20 on completion, -10 for an invalid
-pick up or put down) and 80/20 slip dynamics, and an analysis that turns the per-episode
-rewards into the claim's numbers and a verdict. Source knowledge is exact (the source world
-solved by value iteration): the paper counts source learning as sunk cost.
+Claims 1-5 are the paper's; 6 (the ablation) and 7 (regret by n) are studies of this
+project's choices and of Theorem 3.11. Every experiment is a set of arms (environment x target
+x method), each run `runs` times for `episodes` episodes with the paper's rewards (-1 a step,
++20 on completion, -10 for an invalid pick up or put down) and 80/20 slip dynamics, and an
+analysis that turns the per-episode rewards into the claim's numbers and a verdict.
+
+The arms: "SEAPoT" is the paper's algorithm (`seapot-paper`, docs/paper.md), and the verdicts
+are about it. Beside it in every claim run this project's default (`seapot`) and the same agent
+without sub-spaces (`no_subspace`: the target model and planning alone), so that each claim says
+what selective exploration added; model transfer joins claims 1, 4 and 5. Verdicts come from
+paired comparisons over runs (the runs share seeds): a sign test and a bootstrap interval of the
+mean difference (`seapot.experiments.stats.paired`).
+
+Source knowledge is exact by default (the source world solved: the paper counts source learning
+as sunk cost); `Options.source = "learned"` learns every source task with R-MAX instead
+(`SOURCE_EPISODES` episodes, once per source world), the paper's premise of incomplete prior
+knowledge, and the ablation always has both SEAPoTs with a learned source. Learned sources
+are not the default because they leave states no source episode met, where every transfer
+method wanders to the step limit, and cost each run 4-300 times more (docs/experiments.md).
+The task difference Delta is computed from exact tables and estimated from a few target
+episodes against the learned source, as the paper's section 5 does.
 
 Targets are furniture moved onto the source policy's walkways, chosen so that the source
 policy, followed blindly, really fails there (its exact expected return drops to a small
@@ -17,13 +33,15 @@ every environment instead.
 
 from __future__ import annotations
 
+import dataclasses
+import json
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
 import numpy as np
 
 from seapot.exceptions import ConfigError
-from seapot.experiments.stats import mean_ci, paired_diff_ci, ratio_ci
+from seapot.experiments.stats import ahead, behind, mean_ci, paired, ratio_ci, spread, verdict_text
 from seapot.harness import Job, canonical
 from seapot.transfer import PAPER
 
@@ -75,15 +93,21 @@ class MethodSpec:
     params: tuple[tuple[str, Any], ...] = ()
 
 
-def scenario(env: str, target: Variant, opt: Options, source: Variant | None = None) -> dict[str, Any]:
-    """The scenario of one environment and target: its house and task, plus the target's edits."""
+def scenario(env: str, target: Variant, opt: Options, source: Variant | None = None,
+             source_kind: str | None = None) -> dict[str, Any]:
+    """The scenario of one environment and target: its house and task, the target's edits, and
+    the source world's, solved exactly or learned by R-MAX for `SOURCE_EPISODES[env]` episodes
+    (`source_kind`, default the options')."""
     base = ENVS[env]
     limit = opt.max_steps if opt.max_steps is not None else EPISODE_LIMITS.get(env)
     task = {**base["task"], **({"max_steps": int(limit)} if limit is not None else {})}
     out = {"name": f"{env}-{target.name}", "world": dict(base["world"]), "task": task,
            "agent": {"seed": int(opt.seed)}, "target": target.edits()}
-    if source is not None and source.edits():
-        out["source"] = source.edits()
+    src = source.edits() if source is not None else {}
+    if (source_kind or opt.source) == "learned":
+        src["learn_episodes"] = int(opt.source_episodes or SOURCE_EPISODES[env])
+    if src:
+        out["source"] = src
     return out
 
 
@@ -121,6 +145,13 @@ TASKS = (
             cleared=((2, 0), (2, 1), (3, 3), (3, 4), (1, 3), (1, 4)),
             description="renovated: six wall cells opened, walls and furniture on five walkway cells"),
 )
+# R-MAX episodes that learn each source task (random starts). Learning runs until few new pairs
+# are met: the learned taxi policy then scores -8.9 in the source against the optimal -4.7, the
+# household's -44.4 against -29.5 (states never met keep no policy), the paper's premise of
+# incomplete prior knowledge.
+SOURCE_EPISODES = {"taxi": 200, "household": 200, "minecraft": 100, "taxi-nav": 200}
+SOURCE_KINDS = ("exact", "learned")
+ESTIMATE_EPISODES = 5  # target episodes that estimate Delta (section 5's "a few")
 CONVERGENCE_TOLERANCE = 0.1  # "converged": last-10-episode mean within 10% (at least 5) of optimal
 EPISODE_LIMITS: dict[str, int] = {}  # env name -> steps; others (all, now): the env's own (10 x cells)
 JUMP_EPISODES = 5
@@ -136,6 +167,12 @@ class Options:
     envs: tuple[str, ...] | None = None  # None: each claim's own (the paper's) environments
     seed: int = 0
     max_steps: int | None = None
+    source: str = "exact"  # "exact": the source world solved; "learned": by R-MAX (SOURCE_EPISODES)
+    source_episodes: int | None = None  # None: SOURCE_EPISODES (R-MAX episodes learning each source)
+
+    def __post_init__(self) -> None:
+        if self.source not in SOURCE_KINDS:
+            raise ConfigError(f"unknown source {self.source!r}; sources: {', '.join(SOURCE_KINDS)}")
 
 
 @dataclass(frozen=True)
@@ -148,9 +185,10 @@ class Arm:
     evaluate: bool = False
     library: tuple[Variant, ...] = ()
     source: Variant | None = None  # None: the house as built (SOURCE)
+    source_kind: str | None = None  # "exact" or "learned" for this arm; None: the options'
 
     def jobs(self, opt: Options) -> list[Job]:
-        text = canonical(scenario(self.env, self.target, opt, self.source))
+        text = canonical(scenario(self.env, self.target, opt, self.source, self.source_kind))
         library = tuple((v.name, canonical(scenario(self.env, v, opt))) for v in self.library if v != SOURCE)
         # The stream is named after the environment and target, so every method meets the same
         # starts and slips on it (and the seeds are those these experiments always had).
@@ -182,7 +220,8 @@ class Claim:
     analyse: Callable[["ClaimData"], dict[str, Any]]
     figure: str = ""
     notes: list[str] = field(default_factory=list)
-    in_all: bool = True  # run by `seapot experiment all` (the paper's section 7); else by name only
+    study: bool = False  # not a claim of the paper: a study of this project's choices
+    runs: int | None = None  # at most this many runs (a study's budget); None: the options'
 
     def envs(self, opt: Options) -> tuple[str, ...]:
         envs = opt.envs or self.default_envs
@@ -199,7 +238,14 @@ class Claim:
     def all_arms(self, opt: Options) -> list[Arm]:
         return self.arms(self.envs(opt))
 
+    def options(self, opt: Options) -> Options:
+        """The options this claim runs with (a study caps the runs)."""
+        if self.runs is None or opt.runs <= self.runs:
+            return opt
+        return dataclasses.replace(opt, runs=self.runs)
+
     def jobs(self, opt: Options) -> list[Job]:
+        opt = self.options(opt)
         return [job for arm in self.all_arms(opt) for job in arm.jobs(opt)]
 
 
@@ -211,7 +257,8 @@ class ClaimData:
     options: Options
     arms: list[ArmResult]
     optimal: dict[tuple[str, str], float]  # (env, target) -> optimal expected return
-    delta: dict[tuple[str, str], int]  # (env, target) -> task difference from the source
+    delta: dict[tuple[str, str], int]  # (env, target) -> task difference from the source (exact tables)
+    delta_estimated: dict[tuple[str, str], int] = field(default_factory=dict)  # from a few target episodes
 
     def get(self, env: str, method_label: str, target: str | None = None) -> ArmResult:
         for a in self.arms:
@@ -225,7 +272,8 @@ def collect(claim: Claim, opt: Options, results: dict[str, dict[str, Any]],
     """Gather a claim's stored results into arrays, plus optimal returns and task differences."""
     from seapot.harness import score_policy, target_reference
 
-    arms, optimal, delta = [], {}, {}
+    arms, optimal, delta, estimated = [], {}, {}, {}
+    opt = claim.options(opt)
     for arm in claim.all_arms(opt):
         jobs = arm.jobs(opt)
         recs = [results[j.key] for j in jobs]
@@ -238,7 +286,9 @@ def collect(claim: Claim, opt: Options, results: dict[str, dict[str, Any]],
             ref = target_reference(job, cache_dir)
             optimal[key] = score_policy(job, ref["optimal_policy"], cache_dir)
             delta[key] = _delta(job)
-    return ClaimData(claim, opt, arms, optimal, delta)
+            if claim.name == "task-difference":
+                estimated[key] = _estimated_delta(job, arm.env, opt, cache_dir)
+    return ClaimData(claim, opt, arms, optimal, delta, estimated)
 
 
 def _delta(job: Job) -> int:
@@ -251,6 +301,21 @@ def _delta(job: Job) -> int:
     return task_difference(src, tgt).delta
 
 
+def _estimated_delta(job: Job, env: str, opt: Options, cache_dir: str | None) -> int:
+    """Delta between a source learned by R-MAX (whatever source the claim runs with: the paper's
+    agent only has its learned model) and `ESTIMATE_EPISODES` R-MAX episodes in the target."""
+    from seapot.harness import source_knowledge
+    from seapot.task_difference import estimate_task_difference
+
+    data = json.loads(job.scenario)
+    data.setdefault("source", {})["learn_episodes"] = int(opt.source_episodes or SOURCE_EPISODES[env])
+    learned = dataclasses.replace(job, scenario=canonical(data))
+    scenario = learned.load()
+    rng = np.random.default_rng([scenario.seed, 5])
+    return estimate_task_difference(source_knowledge(learned, cache_dir), scenario.make_env(), ESTIMATE_EPISODES,
+                                    rng).delta
+
+
 def converged(final: dict[str, float], optimal: float) -> bool:
     """The last episodes' mean reward is within the tolerance of the optimal expected return."""
     tol = max(5.0, CONVERGENCE_TOLERANCE * abs(optimal))
@@ -261,128 +326,226 @@ def _tolerance(optimal: float) -> float:
     return max(5.0, CONVERGENCE_TOLERANCE * abs(optimal))
 
 
-# ---- claim 1 and 2: SEAPoT against learning without transfer ---------------------------------
+# ---- the arms every claim shares, and how a claim's table is made -----------------------------
 
-SEAPOT = MethodSpec("SEAPoT", "seapot")
 RMAX = MethodSpec("R-MAX (no transfer)", "rmax")
+SEAPOT = MethodSpec("SEAPoT", "seapot-paper")  # the paper's algorithm: the claims are about it
+DEFAULT = MethodSpec("SEAPoT, this project's extensions", "seapot")
+NO_SUBSPACE = MethodSpec("no sub-spaces (target model, planning)", "no_subspace")
+MODEL_TRANSFER = MethodSpec("model transfer", "model_transfer")
+TRANSFER = (SEAPOT, DEFAULT, NO_SUBSPACE)  # in every claim
+
+
+def _per_run(a: ArmResult, measure: str, k: int) -> np.ndarray:
+    """One number per run: the "average" reward per episode, "accumulated", "first" k or "last" k."""
+    r = a.rewards
+    return {"average": lambda: r.mean(axis=1), "accumulated": lambda: r.sum(axis=1),
+            "first": lambda: r[:, :k].mean(axis=1), "last": lambda: r[:, -k:].mean(axis=1)}[measure]()
+
+
+def _row(data: ClaimData, a: ArmResult) -> dict[str, Any]:
+    """What every table says of one arm: mean [CI], median and worst run of each measure."""
+    k, j = min(FINAL_EPISODES, data.options.episodes), min(JUMP_EPISODES, data.options.episodes)
+    final = a.final_return
+    return {"average": spread(_per_run(a, "average", 0)), "accumulated": spread(_per_run(a, "accumulated", 0)),
+            f"first_{j}": spread(_per_run(a, "first", j)), f"last_{k}": spread(_per_run(a, "last", k)),
+            "final_policy_return": mean_ci(final) if np.isfinite(final).all() and final.size else None,
+            "success_rate": float(a.success.mean())}
+
+
+def _compare(data: ClaimData, env: str, target: str, a: str, b: str, measure: str = "average") -> dict[str, Any]:
+    """Arm `a` minus arm `b`, run by run, by `measure` (see `_per_run`)."""
+    k = min(JUMP_EPISODES if measure == "first" else FINAL_EPISODES, data.options.episodes)
+    return paired(_per_run(data.get(env, a, target), measure, k), _per_run(data.get(env, b, target), measure, k))
+
+
+def _added(data: ClaimData, env: str, target: str, measure: str = "average") -> dict[str, Any]:
+    """What selective exploration added: each SEAPoT minus `no_subspace`, paired by run."""
+    return {lab: _compare(data, env, target, lab, NO_SUBSPACE.label, measure) for lab in (SEAPOT.label, DEFAULT.label)}
+
+
+def _added_text(added: dict[str, Any], measure: str = "average reward per episode") -> str:
+    return (f"Selective exploration added over `no_subspace` ({measure}, paired by run): "
+            + "; ".join(f"{lab} {verdict_text(c)}" for lab, c in added.items()))
+
+
+def _table(data: ClaimData, env: str, target: str, labels: list[str], ref: str | None,
+           caption: str, measure: str = "average") -> list[str]:
+    """Markdown: one row per method; the last column pairs it with `ref` by `measure`."""
+    k, j = min(FINAL_EPISODES, data.options.episodes), min(JUMP_EPISODES, data.options.episodes)
+    head = ["method", "average [95% CI]", "median run", "worst run", f"first {j}", f"last {k}",
+            "final policy (exact)", "success"]
+    if ref is not None:
+        head.append(f"minus {ref} ({measure}, paired)")
+    lines = [f"*{caption}*", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for lab in labels:
+        row = _row(data, data.get(env, lab, target))
+        fin = row["final_policy_return"]
+        cells = [lab, _ci(row["average"]), f"{row['average']['median']:.1f}", f"{row['average']['worst']:.1f}",
+                 f"{row[f'first_{j}']['mean']:.1f}", f"{row[f'last_{k}']['mean']:.1f}", "-" if not fin else _ci(fin),
+                 f"{row['success_rate']:.2f}"]
+        if ref is not None:
+            cells.append("-" if lab == ref else _paired_cell(_compare(data, env, target, lab, ref, measure)))
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines + [""]
+
+
+def _paired_cell(c: dict[str, Any]) -> str:
+    return f"{c['mean']:+.1f} [{c['low']:+.1f}, {c['high']:+.1f}], {c['wins']}/{c['n']} ahead, p {c['p']:.2g}"
+
+
+def _ci(c: dict[str, float]) -> str:
+    return f"{c['mean']:.1f} [{c['low']:.1f}, {c['high']:.1f}]"
+
+
+def _rows(data: ClaimData, env: str, target: str, labels: list[str]) -> dict[str, Any]:
+    return {lab: _row(data, data.get(env, lab, target)) for lab in labels}
+
+
+def converged_row(row: dict[str, Any], optimal: float, k: int) -> bool:
+    return converged(row[f"last_{k}"], optimal)
+
+
+# ---- claims 1 and 2: SEAPoT against learning without transfer -------------------------------
+
+CLAIM1_METHODS = (RMAX, *TRANSFER, MODEL_TRANSFER)
 
 
 def _transfer_arms(envs: tuple[str, ...]) -> list[Arm]:
-    return [Arm(env, TARGETS[env], m) for env in envs for m in (RMAX, SEAPOT)]
+    # Scored exactly where it is cheap, so that claim 4 and the studies share these runs.
+    return [Arm(env, TARGETS[env], m, evaluate=env != "minecraft") for env in envs for m in CLAIM1_METHODS]
 
 
 def _analyse_improvement(data: ClaimData) -> dict[str, Any]:
-    rows, ratios = {}, []
+    rows, table, labels = {}, [], [m.label for m in CLAIM1_METHODS]
     for env in data.claim.envs(data.options):
+        target = TARGETS[env].name
         no = data.get(env, RMAX.label).rewards.sum(axis=1)
-        se = data.get(env, SEAPOT.label).rewards.sum(axis=1)
-        r = ratio_ci(no, se)
-        rows[env] = {"states": STATES[env], "accumulated_no_transfer": mean_ci(no),
-                     "accumulated_seapot": mean_ci(se), "improvement": r,
-                     "difference": paired_diff_ci(se, no)}
-        ratios.append(r["mean"] if se.mean() < 0 else np.nan)
+        ratios = {}
+        for m in CLAIM1_METHODS[1:]:
+            acc = data.get(env, m.label).rewards.sum(axis=1)
+            ratios[m.label] = ratio_ci(no, acc)
+        rows[env] = {"states": STATES[env], "improvement": ratios, "methods": _rows(data, env, target, labels),
+                     "seapot_minus_no_transfer": _compare(data, env, target, SEAPOT.label, RMAX.label, "accumulated"),
+                     "added": _added(data, env, target, "accumulated")}
+        cells = [f"{ratios[m.label]['mean']:.2f} [{ratios[m.label]['low']:.2f}, {ratios[m.label]['high']:.2f}]"
+                 for m in CLAIM1_METHODS[1:]]
+        table += [f"*{env} ({STATES[env]:,} states): learning improvement, no-transfer accumulated reward / the "
+                  "method's (95% bootstrap interval)*", "", "| " + " | ".join(m.label for m in CLAIM1_METHODS[1:]) + " |",
+                  "|" + "---|" * len(cells), "| " + " | ".join(cells) + " |", ""]
+        table += _table(data, env, target, labels, RMAX.label,
+                        f"{env}, target `{target}` (optimal {data.optimal[(env, target)]:.1f} per episode)", "accumulated")
     order = sorted(rows, key=lambda e: STATES[e])
-    vals = [rows[e]["improvement"]["mean"] for e in order]
-    signs_ok = all(rows[e]["accumulated_seapot"]["mean"] < 0 for e in order)
-    grows = len(vals) > 1 and all(b > a for a, b in zip(vals, vals[1:]))
-    separated = len(vals) > 1 and all(rows[b]["improvement"]["low"] > rows[a]["improvement"]["high"]
-                                      for a, b in zip(order, order[1:]))
-    verdict = "supported" if grows and signs_ok and separated else (
+    imp = [rows[e]["improvement"][SEAPOT.label] for e in order]
+    signs_ok = all(rows[e]["methods"][SEAPOT.label]["accumulated"]["mean"] < 0 for e in order)
+    grows = len(imp) > 1 and all(b["mean"] > a["mean"] for a, b in zip(imp, imp[1:]))
+    separated = len(imp) > 1 and all(b["low"] > a["high"] for a, b in zip(imp, imp[1:]))
+    helps = all(ahead(rows[e]["seapot_minus_no_transfer"]) for e in order)
+    checks = {"SEAPoT's improvement grows with the state space": grows,
+              "neighbouring improvements' intervals are apart": separated,
+              "SEAPoT is ahead of learning without transfer in every environment (paired)": helps}
+    verdict = "supported" if grows and signs_ok and separated and helps else (
         "partly supported" if grows and signs_ok else "not supported")
-    text = ("Learning improvement (no-transfer accumulated reward / SEAPoT's) by state count: "
-            + ", ".join(f"{e} ({STATES[e]:,} states) {rows[e]['improvement']['mean']:.2f} "
-                        f"[{rows[e]['improvement']['low']:.2f}, {rows[e]['improvement']['high']:.2f}]" for e in order)
+    text = ("Learning improvement of SEAPoT (the paper's algorithm) by state count: "
+            + ", ".join(f"{e} ({STATES[e]:,} states) {i['mean']:.2f} [{i['low']:.2f}, {i['high']:.2f}]"
+                        for e, i in zip(order, imp))
             + (". It grows with the state space" if grows else ". It does not grow monotonically with the state space")
             + ("" if separated or not grows else " (but neighbouring 95% intervals overlap)")
-            + ("" if signs_ok else "; SEAPoT's accumulated reward is positive somewhere, so the ratio's sign "
-               "is not meaningful there") + ". The ratio depends on the step limit: an episode that fails costs "
-               "up to the limit, for either method.")
-    return {"per_env": rows, "verdict": verdict, "summary": text}
+            + ("" if signs_ok else "; SEAPoT's accumulated reward is positive somewhere, so the ratio's sign is not "
+               "meaningful there") + ". SEAPoT minus no transfer, accumulated reward: "
+            + "; ".join(f"{e} {verdict_text(rows[e]['seapot_minus_no_transfer'])}" for e in order) + ". "
+            + " ".join(f"{e}: " + _added_text(rows[e]["added"], "accumulated reward") + "." for e in order)
+            + " The ratio depends on the step limit: an episode that fails costs up to the limit, for either method.")
+    return {"per_env": rows, "verdict": verdict, "summary": text, "checks": checks, "table": table}
 
 
 def _analyse_jump(data: ClaimData) -> dict[str, Any]:
-    rows, ok = {}, []
-    k = min(JUMP_EPISODES, data.options.episodes)
+    rows, ok, table, parts = {}, [], [], []
+    j = min(JUMP_EPISODES, data.options.episodes)
+    labels = [m.label for m in CLAIM1_METHODS]
     for env in data.claim.envs(data.options):
-        no = data.get(env, RMAX.label).rewards
-        se = data.get(env, SEAPOT.label).rewards
-        diff = paired_diff_ci(se[:, :k].mean(axis=1), no[:, :k].mean(axis=1))
-        rows[env] = {"first_episode_seapot": mean_ci(se[:, 0]), "first_episode_no_transfer": mean_ci(no[:, 0]),
-                     f"first_{k}_seapot": mean_ci(se[:, :k].mean(axis=1)),
-                     f"first_{k}_no_transfer": mean_ci(no[:, :k].mean(axis=1)),
-                     "difference": diff, "optimal": data.optimal[(env, TARGETS[env].name)]}
-        # "far above": significantly above, and at least half-way from no transfer to the optimum
-        half = 0.5 * (rows[env]["optimal"] - rows[env][f"first_{k}_no_transfer"]["mean"])
-        ok.append(diff["low"] > 0 and diff["mean"] >= half)
+        target = TARGETS[env].name
+        diff = _compare(data, env, target, SEAPOT.label, RMAX.label, "first")
+        first = {lab: spread(data.get(env, lab).rewards[:, 0]) for lab in labels}
+        rows[env] = {"first_episode": first, "methods": _rows(data, env, target, labels), "difference": diff,
+                     "optimal": data.optimal[(env, target)], "added": _added(data, env, target, "first")}
+        # "far above": ahead run by run, and at least half-way from no transfer to the optimum
+        no = rows[env]["methods"][RMAX.label][f"first_{j}"]["mean"]
+        ok.append(ahead(diff) and diff["mean"] >= 0.5 * (rows[env]["optimal"] - no))
+        table += _table(data, env, target, labels, RMAX.label,
+                        f"{env}, target `{target}` (optimal {rows[env]['optimal']:.1f}); the pairing is over the "
+                        f"first {j} episodes' mean", "first")
+        parts.append(f"{env}: SEAPoT minus no transfer over the first {j} episodes {verdict_text(diff)} "
+                     f"(SEAPoT {rows[env]['methods'][SEAPOT.label][f'first_{j}']['mean']:.0f}, no transfer {no:.0f}, "
+                     f"optimal {rows[env]['optimal']:.1f}). " + _added_text(rows[env]["added"], f"first {j} episodes"))
     verdict = "supported" if all(ok) else ("partly supported" if any(ok) else "not supported")
-    text = "; ".join(f"{e}: SEAPoT {r[f'first_{k}_seapot']['mean']:.0f} vs no transfer "
-                     f"{r[f'first_{k}_no_transfer']['mean']:.0f} per episode over the first {k} episodes "
-                     f"(difference {r['difference']['mean']:.0f} [{r['difference']['low']:.0f}, "
-                     f"{r['difference']['high']:.0f}], optimal {r['optimal']:.1f})" for e, r in rows.items())
-    return {"per_env": rows, "verdict": verdict, "summary": text + "."}
+    return {"per_env": rows, "verdict": verdict, "summary": "; ".join(parts) + ".", "table": table,
+            "checks": {"SEAPoT far above no transfer early (ahead, paired, and half-way to the optimum)": all(ok)}}
 
 
-# ---- claim 3: exploration strategies ---------------------------------------------------------
+# ---- claim 3: exploration strategies, under the paper's composition --------------------------
 
-EXPLORERS = (
-    MethodSpec("SEAPoT (R-MAX explorer)", "seapot", (("explorer", "rmax"),)),
-    MethodSpec("SEAPoT (Q-learning explorer)", "seapot", (("explorer", "qlearning"),)),
-    MethodSpec("random exploration", "seapot", (("explorer", "random"),)),
-    MethodSpec("epsilon-greedy exploration (10%)", "seapot", (("explorer", "epsilon_greedy"),)),
-)
+EXPLORER_N = (3, 6)
+EXPLORER_KINDS = (("R-MAX explorer", "rmax"), ("Q-learning explorer", "qlearning"),
+                  ("random exploration", "random"), ("epsilon-greedy exploration (10%)", "epsilon_greedy"))
+
+
+def _explorer(label: str, kind: str, n: int) -> MethodSpec:
+    # The paper's own settings (R-MAX, n = 3) carry no parameters, so these runs are claim 1's.
+    params = ((("explorer", kind),) if kind != "rmax" else ()) + ((("n", n),) if n != 3 else ())
+    return MethodSpec(f"SEAPoT, {label}, n = {n}", "seapot-paper", params)
+
+
+EXPLORERS = tuple(_explorer(label, kind, n) for n in EXPLORER_N for label, kind in EXPLORER_KINDS)
 
 
 def _exploration_arms(envs: tuple[str, ...]) -> list[Arm]:
-    return [Arm(env, TARGETS[env], m, evaluate=True) for env in envs for m in EXPLORERS]
-
-
-def _final_table(data: ClaimData, env: str, labels: list[str], target: str | None = None) -> dict[str, Any]:
-    target = target or data.get(env, labels[0]).arm.target.name
-    opt = data.optimal[(env, target)]
-    k = min(FINAL_EPISODES, data.options.episodes)
-    j = min(JUMP_EPISODES, data.options.episodes)
-    out = {"optimal": opt, "tolerance": _tolerance(opt)}
-    for label in labels:
-        a = data.get(env, label, target)
-        final = mean_ci(a.rewards[:, -k:].mean(axis=1))
-        out[label] = {"average": mean_ci(a.rewards.mean(axis=1)), f"first_{j}": mean_ci(a.rewards[:, :j].mean(axis=1)),
-                      f"last_{k}": final, "converged": converged(final, opt),
-                      "final_policy_return": (mean_ci(a.final_return) if np.isfinite(a.final_return).all() else None),
-                      "success_rate": float(a.success.mean())}
-    return out
+    return [Arm(env, TARGETS[env], m, evaluate=True) for env in envs for m in (*EXPLORERS, DEFAULT, NO_SUBSPACE)]
 
 
 def _analyse_exploration(data: ClaimData) -> dict[str, Any]:
-    labels = [m.label for m in EXPLORERS]
-    rows, ok = {}, []
-    for env in data.claim.envs(data.options):
-        t = _final_table(data, env, labels)
-        rows[env] = t
-        ok.append(t[labels[0]]["converged"] and not t[labels[2]]["converged"] and not t[labels[3]]["converged"])
-    verdict = "supported" if all(ok) else ("partly supported" if any(ok) else "not supported")
+    rows, checks, table, parts = {}, {}, [], []
     k = min(FINAL_EPISODES, data.options.episodes)
-    parts = []
-    for env, t in rows.items():
-        parts.append(f"{env} (optimal {t['optimal']:.1f}, tolerance {t['tolerance']:.1f}): " + ", ".join(
-            f"{lab} {t[lab][f'last_{k}']['mean']:.1f} [{t[lab][f'last_{k}']['low']:.1f}, "
-            f"{t[lab][f'last_{k}']['high']:.1f}] ({'converged' if t[lab]['converged'] else 'not converged'}"
-            + _final_text(t[lab]) + ")" for lab in labels))
-    return {"per_env": rows, "verdict": verdict,
-            "summary": f"Mean reward of the last {k} episodes [95% CI]; " + "; ".join(parts) + ". The final "
-                       "policy's exact expected return averages over every start and task of the target, also the "
-                       "ones a run met rarely, so it can sit below the last episodes' mean."}
-
-
-def _final_text(row: dict[str, Any]) -> str:
-    f = row.get("final_policy_return")
-    return "" if not f else f"; its final policy, exactly: {f['mean']:.1f}"
+    for env in data.claim.envs(data.options):
+        target = TARGETS[env].name
+        opt = data.optimal[(env, target)]
+        labels = [m.label for m in (*EXPLORERS, DEFAULT, NO_SUBSPACE)]
+        methods = _rows(data, env, target, labels)
+        rows[env] = {"optimal": opt, "tolerance": _tolerance(opt), "methods": methods,
+                     "added": _added(data, env, target)}
+        for n in EXPLORER_N:
+            rmax, rand, eps = (_explorer(lab, kind, n).label for lab, kind in EXPLORER_KINDS[:1] + EXPLORER_KINDS[2:])
+            vs = {o: _compare(data, env, target, rmax, o) for o in (rand, eps)}
+            rows[env][f"n = {n}"] = vs
+            checks[f"{env}, n = {n}"] = {
+                "R-MAX explorer's average reward beats random exploration's (paired)": ahead(vs[rand]),
+                "R-MAX explorer's average reward beats epsilon-greedy's (paired)": ahead(vs[eps]),
+                "R-MAX explorer converges": converged_row(methods[rmax], opt, k),
+                "random exploration does not converge": not converged_row(methods[rand], opt, k),
+                "epsilon-greedy exploration does not converge": not converged_row(methods[eps], opt, k)}
+            parts.append(f"{env}, n = {n}: R-MAX explorer minus random {verdict_text(vs[rand])}; minus "
+                         f"epsilon-greedy {verdict_text(vs[eps])}")
+            table += _table(data, env, target, [m.label for m in EXPLORERS if m.label.endswith(f"n = {n}")], rmax,
+                            f"{env}, target `{target}`, n = {n}, the paper's composition (optimal {opt:.1f}, "
+                            f"converged within {_tolerance(opt):.1f} over the last {k})")
+        table += _table(data, env, target, [EXPLORERS[0].label, DEFAULT.label, NO_SUBSPACE.label], NO_SUBSPACE.label,
+                        f"{env}: the paper's SEAPoT (R-MAX explorer, n = 3), the default and `no_subspace`")
+        parts.append(_added_text(rows[env]["added"]))
+    by_reward = all(v for c in checks.values() for q, v in c.items() if "beats" in q)
+    by_convergence = all(v for c in checks.values() for q, v in c.items() if "converge" in q)
+    verdict = "supported" if by_reward and by_convergence else (
+        "partly supported" if by_reward or by_convergence else "not supported")
+    return {"per_env": rows, "verdict": verdict, "checks": checks, "table": table,
+            "summary": "Average reward per episode, paired by run (the paper's Figure 4 measure), and convergence "
+                       f"(the last {k} episodes' mean within the tolerance of the optimum): " + "; ".join(parts)
+                       + f". By average reward the paper's order {'holds' if by_reward else 'does not hold'} at every "
+                       f"n; by convergence it {'holds' if by_convergence else 'does not hold'}."}
 
 
 # ---- claim 4: the policy reuse baselines -----------------------------------------------------
 
-MODEL_TRANSFER = MethodSpec("model transfer", "model_transfer")
 BASELINES = (
-    SEAPOT,
+    *TRANSFER,
     MethodSpec("PPR", "ppr"),
     MethodSpec("RS", "rs"),
     MethodSpec("RS, traces (lambda 0.9)", "rs", (("lam", 0.9),)),
@@ -397,136 +560,105 @@ BASELINES = (
 REMOVED = {env: Variant(f"{v.name}-removed", description=f"the source has {v.description}; the target is the "
                         f"house as built: the obstacle is taken away, a shortcut")
            for env, v in TARGETS.items()}
+REMOVED_METHODS = (*TRANSFER, MODEL_TRANSFER)
 
 
 def _baseline_arms(envs: tuple[str, ...]) -> list[Arm]:
     return ([Arm(env, TARGETS[env], m, evaluate=True, library=LIBRARY[env] if m.method == "bpr" else ())
              for env in envs for m in BASELINES]
             + [Arm(env, REMOVED[env], m, evaluate=True, source=TARGETS[env])
-               for env in envs for m in (SEAPOT, MODEL_TRANSFER)])
-
-
-def _against_model_transfer(data: ClaimData, env: str) -> dict[str, Any]:
-    """SEAPoT minus model transfer (average reward, paired by run) where the obstacle appears
-    and where it is taken away."""
-    out = {}
-    for case, target in (("obstacle added", TARGETS[env].name), ("obstacle taken away", REMOVED[env].name)):
-        se = data.get(env, SEAPOT.label, target).rewards.mean(axis=1)
-        mt = data.get(env, MODEL_TRANSFER.label, target).rewards.mean(axis=1)
-        out[case] = {"seapot": mean_ci(se), "model_transfer": mean_ci(mt), "difference": paired_diff_ci(se, mt),
-                     "optimal": data.optimal[(env, target)],
-                     "table": _final_table(data, env, [SEAPOT.label, MODEL_TRANSFER.label], target)}
-    return out
+               for env in envs for m in REMOVED_METHODS])
 
 
 def _analyse_baselines(data: ClaimData) -> dict[str, Any]:
     labels = [m.label for m in BASELINES]
-    j = min(JUMP_EPISODES, data.options.episodes)
-    rows, checks = {}, {}
+    k = min(FINAL_EPISODES, data.options.episodes)
+    rows, checks, table, parts = {}, {}, [], []
     for env in data.claim.envs(data.options):
-        t = _final_table(data, env, labels, TARGETS[env].name)
-        t["against model transfer"] = _against_model_transfer(data, env)
-        se = data.get(env, SEAPOT.label).rewards
-        for other in ("PPR", "RS"):
-            t[f"SEAPoT minus {other} (average)"] = paired_diff_ci(se.mean(axis=1), data.get(env, other).rewards.mean(axis=1))
-        t["SEAPoT minus RS (first episodes)"] = paired_diff_ci(se[:, :j].mean(axis=1),
-                                                               data.get(env, "RS").rewards[:, :j].mean(axis=1))
-        rows[env] = t
+        target, removed = TARGETS[env].name, REMOVED[env].name
+        opt = data.optimal[(env, target)]
+        methods = _rows(data, env, target, labels)
+        vs = {o: _compare(data, env, target, SEAPOT.label, o) for o in ("PPR", "RS", MODEL_TRANSFER.label)}
+        vs["RS (first episodes)"] = _compare(data, env, target, SEAPOT.label, "RS", "first")
+        taken = {lab: _compare(data, env, removed, lab, MODEL_TRANSFER.label) for lab in (SEAPOT.label, DEFAULT.label)}
+        rows[env] = {"optimal": opt, "methods": methods, "seapot_minus": vs,
+                     "removed": {"optimal": data.optimal[(env, removed)],
+                                 "methods": _rows(data, env, removed, [m.label for m in REMOVED_METHODS]),
+                                 "minus_model_transfer": taken, "added": _added(data, env, removed)},
+                     "added": _added(data, env, target)}
         checks[env] = {
-            "SEAPoT's average reward beats PPR's": t["SEAPoT minus PPR (average)"]["low"] > 0,
-            "SEAPoT's average reward beats RS's": t["SEAPoT minus RS (average)"]["low"] > 0,
-            "RS converges to a similar policy": t["RS"]["converged"],
-            "RS loses the jump start": t["SEAPoT minus RS (first episodes)"]["low"] > 0,
-            "BPR does not converge (target not in its library)": not t["BPR"]["converged"],
-            "Dyna-Q does not converge within the episodes": not t["Dyna-Q"]["converged"],
-        }
+            "SEAPoT's average reward beats PPR's (paired)": ahead(vs["PPR"]),
+            "SEAPoT's average reward beats RS's (paired)": ahead(vs["RS"]),
+            "RS converges to a similar policy": converged_row(methods["RS"], opt, k),
+            "RS loses the jump start (SEAPoT ahead over the first episodes, paired)": ahead(vs["RS (first episodes)"]),
+            "BPR does not converge (target not in its library)": not converged_row(methods["BPR"], opt, k),
+            "Dyna-Q does not converge within the episodes": not converged_row(methods["Dyna-Q"], opt, k)}
+        table += _table(data, env, target, labels, SEAPOT.label,
+                        f"{env}, target `{target}` (optimal {opt:.1f}); converged: the last {k} within "
+                        f"{_tolerance(opt):.1f} of it")
+        table += _table(data, env, removed, [m.label for m in REMOVED_METHODS], MODEL_TRANSFER.label,
+                        f"{env}, target `{removed}` (optimal {data.optimal[(env, removed)]:.1f}), not in the paper")
+        parts.append(f"{env}: SEAPoT minus PPR {verdict_text(vs['PPR'])}; minus RS {verdict_text(vs['RS'])}; minus "
+                     f"model transfer {verdict_text(vs[MODEL_TRANSFER.label])}. " + _added_text(rows[env]["added"])
+                     + ". Where the obstacle is taken away (not in the paper), minus model transfer: "
+                     + "; ".join(f"{lab} {verdict_text(c)}" for lab, c in taken.items()) + ". "
+                     + _added_text(rows[env]["removed"]["added"]))
     flat = [v for c in checks.values() for v in c.values()]
     verdict = "supported" if all(flat) else ("partly supported" if any(flat) else "not supported")
-    k = min(FINAL_EPISODES, data.options.episodes)
-    parts = []
-    for env, t in rows.items():
-        parts.append(f"{env}: average reward " + ", ".join(f"{lab} {t[lab]['average']['mean']:.1f}" for lab in labels)
-                     + f"; last {k} episodes " + ", ".join(f"{lab} {t[lab][f'last_{k}']['mean']:.1f}" for lab in labels)
-                     + f" (optimal {t['optimal']:.1f}, converged within {t['tolerance']:.1f}); first {j} episodes "
-                     + ", ".join(f"{lab} {t[lab][f'first_{j}']['mean']:.1f}" for lab in labels)
-                     + "; final policy's exact expected return "
-                     + ", ".join(f"{lab} {t[lab]['final_policy_return']['mean']:.1f}" for lab in labels
-                                 if t[lab]["final_policy_return"])
-                     + ". Against model transfer (not in the paper; SEAPoT minus model transfer, average reward "
-                     + "per episode, paired by run): " + "; ".join(
-                         f"{case} {m['difference']['mean']:+.1f} [{m['difference']['low']:+.1f}, "
-                         f"{m['difference']['high']:+.1f}] (SEAPoT {m['seapot']['mean']:.1f}, model transfer "
-                         f"{m['model_transfer']['mean']:.1f}, optimal {m['optimal']:.1f})"
-                         for case, m in t["against model transfer"].items()))
-    table = []
-    for env, t in rows.items():
-        table += _markdown(f"{env}, target `{TARGETS[env].name}` (optimal {t['optimal']:.1f})", t, labels, data)
-        removed = t["against model transfer"]["obstacle taken away"]["table"]
-        table += _markdown(f"{env}, target `{REMOVED[env].name}` (optimal {removed['optimal']:.1f})", removed,
-                           [SEAPOT.label, MODEL_TRANSFER.label], data)
-    return {"per_env": rows, "checks": checks, "verdict": verdict, "summary": "; ".join(parts) + ".",
-            "table": table}
-
-
-def _markdown(caption: str, t: dict[str, Any], labels: list[str], data: ClaimData,
-              extra: dict[str, list[str]] | None = None) -> list[str]:
-    """A `_final_table` as markdown: one row per method (and `extra` columns: name -> cells)."""
-    k = min(FINAL_EPISODES, data.options.episodes)
-    j = min(JUMP_EPISODES, data.options.episodes)
-    extra = extra or {}
-    head = ["method", "average", f"first {j}", f"last {k}", "final policy (exact)", "success", *extra]
-    lines = [f"*{caption}*", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for i, lab in enumerate(labels):
-        row = t[lab]
-        fin = row["final_policy_return"]
-        cells = [lab, _ci(row["average"]), _ci(row[f"first_{j}"]), _ci(row[f"last_{k}"]),
-                 "-" if not fin else _ci(fin), f"{row['success_rate']:.2f}", *(v[i] for v in extra.values())]
-        lines.append("| " + " | ".join(cells) + " |")
-    return lines + [""]
-
-
-def _ci(c: dict[str, float]) -> str:
-    return f"{c['mean']:.1f} [{c['low']:.1f}, {c['high']:.1f}]"
+    return {"per_env": rows, "checks": checks, "verdict": verdict, "summary": " ".join(parts) + ".", "table": table}
 
 
 # ---- claim 5: task difference ----------------------------------------------------------------
 
+TASK_METHODS = (RMAX, *TRANSFER, MODEL_TRANSFER)
+
 
 def _task_arms(envs: tuple[str, ...]) -> list[Arm]:
-    return [Arm(env, t, m) for env in envs for t in TASKS for m in (RMAX, SEAPOT)]
+    return [Arm(env, t, m) for env in envs for t in TASKS for m in TASK_METHODS]
 
 
 def _analyse_tasks(data: ClaimData) -> dict[str, Any]:
-    rows = {}
+    rows, table = {}, []
+    labels = [m.label for m in TASK_METHODS]
     for env in data.claim.envs(data.options):
         per = {}
         for t in TASKS:
-            no = data.get(env, RMAX.label, t.name).rewards.sum(axis=1)
-            se = data.get(env, SEAPOT.label, t.name).rewards.sum(axis=1)
-            per[t.name] = {"delta": data.delta[(env, t.name)], "accumulated_seapot": mean_ci(se),
-                           "accumulated_no_transfer": mean_ci(no), "transfer_gain": paired_diff_ci(se, no),
+            per[t.name] = {"delta": data.delta[(env, t.name)], "delta_estimated": data.delta_estimated.get((env, t.name)),
+                           "methods": _rows(data, env, t.name, labels),
+                           "gain": {lab: _compare(data, env, t.name, lab, RMAX.label, "accumulated") for lab in labels[1:]},
+                           "added": _added(data, env, t.name, "accumulated"),
                            "optimal_accumulated": data.optimal[(env, t.name)] * data.options.episodes}
+            table += _table(data, env, t.name, labels, RMAX.label,
+                            f"{env}, target {t.name}: {t.description} (Delta {per[t.name]['delta']} from exact tables, "
+                            f"{per[t.name]['delta_estimated']} estimated from {ESTIMATE_EPISODES} target episodes; "
+                            f"optimal {data.optimal[(env, t.name)]:.1f} per episode)", "accumulated")
         rows[env] = per
     env = data.claim.envs(data.options)[0]
     per = rows[env]
     by_delta = sorted(per, key=lambda n: per[n]["delta"])
     close, far = by_delta[0], by_delta[-1]
-    helps_close = per[close]["transfer_gain"]["low"] > 0
-    hurts_far = per[far]["transfer_gain"]["high"] < 0
-    seapot_degrades = all(per[b]["accumulated_seapot"]["mean"] < per[a]["accumulated_seapot"]["mean"]
-                          for a, b in zip(by_delta, by_delta[1:]))
+    gain = {n: per[n]["gain"][SEAPOT.label] for n in by_delta}
+    helps_close, hurts_far = ahead(gain[close]), behind(gain[far])
+    acc = {n: per[n]["methods"][SEAPOT.label]["accumulated"]["mean"] for n in by_delta}
+    degrades = all(acc[b] < acc[a] for a, b in zip(by_delta, by_delta[1:]))
+    est = [per[n]["delta_estimated"] for n in by_delta]
+    same_order = all(a is not None and b is not None and a <= b for a, b in zip(est, est[1:]))
     verdict = "supported" if helps_close and hurts_far else ("partly supported" if helps_close or hurts_far else "not supported")
-    text = (f"{env}: " + "; ".join(f"{n} (Delta {per[n]['delta']}): SEAPoT {per[n]['accumulated_seapot']['mean']:.0f}, "
-                                   f"no transfer {per[n]['accumulated_no_transfer']['mean']:.0f}, gain "
-                                   f"{per[n]['transfer_gain']['mean']:.0f} [{per[n]['transfer_gain']['low']:.0f}, "
-                                   f"{per[n]['transfer_gain']['high']:.0f}]" for n in by_delta)
+    text = (f"{env}: SEAPoT (the paper's) minus no transfer, accumulated reward, paired by run: "
+            + "; ".join(f"{n} (Delta {per[n]['delta']}, estimated {per[n]['delta_estimated']}) {verdict_text(gain[n])}"
+                        for n in by_delta)
             + f". Transfer {'helps' if helps_close else 'does not clearly help'} the closest target ({close}) and "
-            + f"{'hurts' if hurts_far else 'does not hurt'} the farthest ({far}); SEAPoT's own accumulated reward "
-            + f"{'falls' if seapot_degrades else 'does not fall monotonically'} as Delta grows.")
-    return {"per_env": rows, "verdict": verdict, "summary": text,
-            "checks": {"transfer helps the closest target": helps_close,
-                       "negative transfer on the farthest target": hurts_far,
-                       "SEAPoT degrades as Delta grows": seapot_degrades}}
+            + f"{'hurts' if hurts_far else 'does not clearly hurt'} the farthest ({far}); SEAPoT's accumulated reward "
+            + f"{'falls' if degrades else 'does not fall monotonically'} as Delta grows. Estimated from "
+            + f"{ESTIMATE_EPISODES} target episodes, Delta {'keeps' if same_order else 'does not keep'} the exact order. "
+            + "The default minus no transfer: " + "; ".join(f"{n} {verdict_text(per[n]['gain'][DEFAULT.label])}"
+                                                            for n in by_delta)
+            + ". " + " ".join(f"{n}: " + _added_text(per[n]["added"], "accumulated reward") + "." for n in by_delta))
+    return {"per_env": rows, "verdict": verdict, "summary": text, "table": table,
+            "checks": {"transfer helps the closest target (paired)": helps_close,
+                       "negative transfer on the farthest target (paired)": hurts_far,
+                       "SEAPoT degrades as Delta grows": degrades,
+                       "the estimated Delta keeps the exact order": same_order}}
 
 
 # ---- not claims of the paper: what this implementation's own choices add, and n -------------
@@ -535,9 +667,9 @@ def _params(d: dict[str, Any]) -> tuple[tuple[str, Any], ...]:
     return tuple(sorted((k, list(v) if isinstance(v, tuple) else v) for k, v in d.items()))
 
 
-# SEAPoT as the paper describes it, then each choice beyond the paper switched on alone (the
-# default's value of one field of `seapot.transfer.PAPER`), then the default without each of
-# them (that field at the paper's value), then the default (all of them).
+# The paper's SEAPoT, then each choice beyond the paper switched on alone (the default's value of
+# one field of `seapot.transfer.PAPER`), then the default without each of them (that field at the
+# paper's value), then the default (all of them); then both with the exact source.
 _EXTENSIONS = (  # (the paper plus it, the default without it, the default's values[, the paper's values])
     ("+ model change signal", "default, Bayesian signal only", {"signals": ("bocpd", "model")}),
     ("+ target model in the sub-spaces", "default, sub-spaces learned afresh", {"target_model": True},
@@ -563,15 +695,23 @@ def _paper_values(ext: tuple) -> dict[str, Any]:
     return ext[3] if len(ext) > 3 else {k: PAPER[k] for k in ext[2]}
 
 
-SEAPOT_PAPER = MethodSpec("SEAPoT as in the paper", "seapot", _params(PAPER))
-ABLATION = (SEAPOT_PAPER, *(MethodSpec(e[0], "seapot", _params({**PAPER, **e[2]})) for e in _EXTENSIONS),
-            *(MethodSpec(e[1], "seapot", _params(_paper_values(e))) for e in _EXTENSIONS),
-            MethodSpec("SEAPoT (default)", "seapot"))
+LEARNED = " (source learned by R-MAX)"
+ABLATION = (SEAPOT, *(MethodSpec(e[0], "seapot-paper", _params(e[2])) for e in _EXTENSIONS),
+            *(MethodSpec(e[1], "seapot", _params(_paper_values(e))) for e in _EXTENSIONS), DEFAULT, NO_SUBSPACE,
+            MethodSpec(SEAPOT.label + LEARNED, SEAPOT.method), MethodSpec(DEFAULT.label + LEARNED, DEFAULT.method))
 SIGNAL_NAMES = ("bocpd", "model", "active", "again")  # "short" starts no sub-space
 
 
 def _ablation_arms(envs: tuple[str, ...]) -> list[Arm]:
-    return [Arm(env, TARGETS[env], m, evaluate=True) for env in envs for m in ABLATION]
+    return [Arm(env, TARGETS[env], m, evaluate=True, source_kind="learned" if m.label.endswith(LEARNED) else None)
+            for env in envs for m in ABLATION]
+
+
+def _ablation_ref(label: str) -> str:
+    """The arm an ablation row is paired with: the paper's for "+ ...", the default's for the rest."""
+    if label.startswith("+ ") or label == SEAPOT.label + LEARNED:
+        return SEAPOT.label
+    return DEFAULT.label
 
 
 def _started(a: ArmResult) -> dict[str, float]:
@@ -584,56 +724,73 @@ def _analyse_ablation(data: ClaimData) -> dict[str, Any]:
     rows, table, parts = {}, [], []
     k = min(FINAL_EPISODES, data.options.episodes)
     for env in data.claim.envs(data.options):
-        t = _final_table(data, env, labels, TARGETS[env].name)
+        target = TARGETS[env].name
+        opt = data.optimal[(env, target)]
+        methods = _rows(data, env, target, labels)
+        pairs = {lab: _compare(data, env, target, lab, _ablation_ref(lab)) for lab in labels
+                 if lab not in (SEAPOT.label, DEFAULT.label)}
         started = {lab: _started(data.get(env, lab)) for lab in labels}
         for lab in labels:
-            t[lab]["subspaces_started"] = started[lab]
-        rows[env] = t
-        cells = [" / ".join(f"{started[lab][sig]:.1f}" for sig in SIGNAL_NAMES) for lab in labels]
-        table += _markdown(f"{env}, target `{TARGETS[env].name}` (optimal {t['optimal']:.1f}); sub-spaces started "
-                           f"per run by the {' / '.join(SIGNAL_NAMES)} signals", t, labels, data,
-                           {"sub-spaces started (" + " / ".join(SIGNAL_NAMES) + ")": cells})
-        paper, default = t[labels[0]], t[labels[-1]]
-        parts.append(f"{env}: SEAPoT as in the paper averages {paper['average']['mean']:.1f} per episode "
-                     f"(last {k}: {paper[f'last_{k}']['mean']:.1f}), the default {default['average']['mean']:.1f} "
-                     f"(last {k}: {default[f'last_{k}']['mean']:.1f}); optimal {t['optimal']:.1f}")
+            methods[lab]["subspaces_started"] = started[lab]
+        rows[env] = {"optimal": opt, "methods": methods, "paired": pairs}
+        head = ["variant", "average [95% CI]", f"last {k}", "final policy (exact)",
+                "minus its reference (average, paired)", "sub-spaces started (" + " / ".join(SIGNAL_NAMES) + ")"]
+        table += [f"*{env}, target `{target}` (optimal {opt:.1f}): each `+ ...` row is paired with the paper's "
+                  "SEAPoT, each `default, ...` row (and `no_subspace`) with the default*", "",
+                  "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        for lab in labels:
+            row, fin = methods[lab], methods[lab]["final_policy_return"]
+            table.append("| " + " | ".join([
+                lab, _ci(row["average"]), f"{row[f'last_{k}']['mean']:.1f}", "-" if not fin else _ci(fin),
+                "-" if lab not in pairs else _paired_cell(pairs[lab]),
+                " / ".join(f"{started[lab][sig]:.1f}" for sig in SIGNAL_NAMES)]) + " |")
+        table.append("")
+        moved = [lab for lab, c in pairs.items() if ahead(c) or behind(c)]
+        parts.append(f"{env}: the paper's SEAPoT averages {methods[SEAPOT.label]['average']['mean']:.1f} per episode, "
+                     f"the default {methods[DEFAULT.label]['average']['mean']:.1f} (optimal {opt:.1f}); rows that "
+                     f"differ from their reference (sign test p < 0.05 and the interval apart from 0): "
+                     + (", ".join(f"{lab} ({pairs[lab]['mean']:+.1f})" for lab in moved) or "none"))
     return {"per_env": rows, "verdict": "measured", "table": table,
-            "summary": "; ".join(parts) + ". The table gives each extension switched on alone, from SEAPoT as "
-                       "in the paper (+ ...), then the default with each back at the paper's value (default, ...)."}
+            "summary": "; ".join(parts) + ". A row that measures the same as its reference is a choice without a "
+                       "measured effect on this target."}
 
 
 CLOSURE_SIZES = (1, 2, 3, 4, 6)
-CLOSURE_METHODS = tuple(MethodSpec(f"{base.label}, n = {n}", "seapot", _params({**dict(base.params), "n": n}))
-                        for base in (MethodSpec("SEAPoT", "seapot"), SEAPOT_PAPER) for n in CLOSURE_SIZES)
+CLOSURE_METHODS = tuple(MethodSpec(f"{base.label}, n = {n}", base.method, () if n == 3 else (("n", n),))
+                        for base in (SEAPOT, DEFAULT) for n in CLOSURE_SIZES)
 
 
 def _closure_arms(envs: tuple[str, ...]) -> list[Arm]:
-    return [Arm(env, TARGETS[env], m) for env in envs for m in CLOSURE_METHODS]
+    return [Arm(env, TARGETS[env], m, evaluate=env != "minecraft") for env in envs
+            for m in (*CLOSURE_METHODS, NO_SUBSPACE)]
 
 
 def _analyse_closure(data: ClaimData) -> dict[str, Any]:
     """Regret over the run (the optimal expected return times the episodes, minus the rewards
-    collected), for each n, SEAPoT and SEAPoT as in the paper."""
+    collected), for each n, of the paper's SEAPoT and the default."""
     rows, table, varies = {}, [], []
     for env in data.claim.envs(data.options):
         opt = data.optimal[(env, TARGETS[env].name)]
         per = {}
         for m in CLOSURE_METHODS:
             a = data.get(env, m.label)
-            per[m.label] = mean_ci(opt * a.rewards.shape[1] - a.rewards.sum(axis=1))
-        rows[env] = {"optimal": opt, "regret": per}
+            per[m.label] = spread(opt * a.rewards.shape[1] - a.rewards.sum(axis=1))
+        a = data.get(env, NO_SUBSPACE.label)
+        rows[env] = {"optimal": opt, "regret": per,
+                     "no_subspace": spread(opt * a.rewards.shape[1] - a.rewards.sum(axis=1))}
         head = ["variant", *(f"n = {n}" for n in CLOSURE_SIZES)]
         table += [f"*{env}, target `{TARGETS[env].name}`: regret over {data.options.episodes} episodes "
                   f"(optimal {opt:.1f} per episode)*", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-        for base in ("SEAPoT", SEAPOT_PAPER.label):
+        for base in (SEAPOT.label, DEFAULT.label):
             cells = [_ci(per[f"{base}, n = {n}"]) for n in CLOSURE_SIZES]
             table.append(f"| {base} | " + " | ".join(cells) + " |")
             vals = [per[f"{base}, n = {n}"] for n in CLOSURE_SIZES]
             lo, hi = min(vals, key=lambda v: v["mean"]), max(vals, key=lambda v: v["mean"])
             varies.append(hi["low"] > lo["high"])
-        table.append("")
+        table += [f"| {NO_SUBSPACE.label} (no n) | " + " | ".join([_ci(rows[env]["no_subspace"])] * len(CLOSURE_SIZES))
+                  + " |", ""]
     verdict = "supported" if all(varies) else ("partly supported" if any(varies) else "not supported")
-    summary = ("Regret by n (mean [95% CI]); the paper's Theorem 3.11 says it depends on n through the sub-space's "
+    summary = ("Regret by n (mean); the paper's Theorem 3.11 says it depends on n through the sub-space's "
                "diameter. " + "; ".join(
                    f"{env}: " + ", ".join(f"{lab} {r['mean']:.0f}" for lab, r in row["regret"].items())
                    for env, row in rows.items())
@@ -665,13 +822,14 @@ CLAIMS: dict[str, Claim] = {c.name: c for c in (
           "Targets T2, T3, T4 differ from the source T1 by different Delta; transfer helps the close ones and "
           "hurts (negative transfer) the far one.",
           ("taxi-nav",), _task_arms, _analyse_tasks),
-    Claim(6, "ablation", "Ablation: SEAPoT as in the paper, each extension on its own, and the default",
-          "Not a claim of the paper. The evaluated SEAPoT differs from the paper's in several choices (see "
-          "SeapotConfig.paper()); each is switched on alone, from SEAPoT as the paper describes it.",
-          ("household",), _ablation_arms, _analyse_ablation, in_all=False),
+    Claim(6, "ablation", "Ablation: the paper's SEAPoT, each extension on its own, and the default",
+          "Not a claim of the paper. The default differs from the paper's SEAPoT in several choices (see "
+          "docs/paper.md); each is switched on alone from the paper's SEAPoT, and off alone from the default, "
+          "and each row is paired with the agent it changes. Both also run with the exact source.",
+          ("household",), _ablation_arms, _analyse_ablation, study=True, runs=10),
     Claim(7, "closure-size", "Regret as a function of n (section 3, Theorem 3.11)",
           "The regret SEAPoT accumulates depends on the step size n of the n-step closure.",
-          ("household", "minecraft"), _closure_arms, _analyse_closure, in_all=False),
+          ("household", "minecraft"), _closure_arms, _analyse_closure, study=True, runs=10),
 )}
 
 
@@ -679,4 +837,5 @@ def get_claim(name: str) -> Claim:
     try:
         return CLAIMS[name]
     except KeyError:
-        raise ConfigError(f"unknown experiment {name!r}; experiments: {', '.join(CLAIMS)}, all, studies") from None
+        raise ConfigError(f"unknown experiment {name!r}; experiments: {', '.join(CLAIMS)}, all, claims, "
+                          "studies") from None

@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from seapot.experiments.claims import (ABLATION, BASELINES, CLAIMS, CLOSURE_SIZES, EXPLORERS, RMAX, SEAPOT,
-                                       SEAPOT_PAPER, STATES, TARGETS, TASKS, ClaimData)
+from seapot.experiments.claims import (BASELINES, CLAIM1_METHODS, CLAIMS, CLOSURE_SIZES, DEFAULT, EXPLORERS,
+                                       NO_SUBSPACE, RMAX, SEAPOT, STATES, TARGETS, TASK_METHODS, TASKS, ClaimData)
 
 CSV_COLUMNS = ("claim", "env", "target", "method", "run", "episode", "reward", "steps", "success")
 
@@ -60,6 +60,7 @@ def claim_summary(data: ClaimData, analysis: dict[str, Any], timing: dict[str, A
     return {
         "number": c.number, "title": c.title, "claim": c.statement,
         "settings": {"runs": o.runs, "episodes": o.episodes, "seed": o.seed, "envs": list(c.envs(o)),
+                     "source": o.source, "source_episodes": o.source_episodes,
                      "max_steps": {e: _limit(e, o) for e in c.envs(o)},
                      "arms": [{"env": a.arm.env, "target": a.arm.target.name,
                                "target_description": a.arm.target.description, "method": a.arm.method.label,
@@ -80,19 +81,46 @@ def _limit(env: str, o) -> int:
     return int(contract(make_env(env, SOURCE, o)).max_steps)
 
 
-def code_version() -> str:
-    """The git commit of the seapot source that runs (with "+changes" for a dirty tree), if known."""
+CODE_PATHS = ("seapot", "voxelhome", "pyproject.toml")
+
+
+def code_version() -> dict[str, Any]:
+    """The code that ran: the git commit, whether the tree's code differs from it (and a hash of
+    that diff), and the harness's fingerprint of the package sources (what run caching keys on)."""
+    import hashlib
     import subprocess
 
+    from seapot.harness import code_fingerprint
+
     root = Path(__file__).resolve().parents[2]
+    out: dict[str, Any] = {"commit": "unknown", "modified": None, "diff": None, "fingerprint": code_fingerprint()}
+
+    def git(*args: str) -> str:
+        return subprocess.run(["git", "-C", str(root), *args], capture_output=True, text=True, timeout=30,
+                              check=True).stdout
+
     try:
-        head = subprocess.run(["git", "-C", str(root), "rev-parse", "--short", "HEAD"], capture_output=True,
-                              text=True, timeout=10).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--", "seapot", "voxelhome"],
-                               capture_output=True, text=True, timeout=10).stdout.strip()
+        out["commit"] = git("rev-parse", "HEAD").strip() or "unknown"
+        status = git("status", "--porcelain", "--untracked-files=all", "--", *CODE_PATHS).strip()
+        out["modified"] = bool(status)
+        if status:
+            diff = git("diff", "HEAD", "--", *CODE_PATHS) + status
+            out["diff"] = hashlib.sha1(diff.encode()).hexdigest()[:12]
     except (OSError, subprocess.SubprocessError):
-        return "unknown"
-    return (head + ("+changes" if dirty else "")) if head else "unknown"
+        pass
+    return out
+
+
+def describe_code(code: dict[str, Any]) -> str:
+    """The code version in words, for the report."""
+    if not isinstance(code, dict):
+        return str(code)
+    text = f"seapot commit {code.get('commit', 'unknown')}"
+    if code.get("modified"):
+        text += f", modified (diff sha1 {code.get('diff')})"
+    elif code.get("modified") is False:
+        text += ", unmodified"
+    return text + f"; code fingerprint {code.get('fingerprint', 'unknown')}"
 
 
 def read_summary(path: Path) -> dict[str, Any]:
@@ -161,21 +189,30 @@ def plot_claim(data: ClaimData, analysis: dict[str, Any], path: Path) -> None:
     name = data.claim.name
     envs = data.claim.envs(data.options)
     if name == "learning-improvement":
-        fig, ax = plt.subplots(figsize=(5.5, 4))
+        fig, ax = plt.subplots(figsize=(7, 4))
         order = sorted(envs, key=lambda e: STATES[e])
-        vals = [analysis["per_env"][e]["improvement"] for e in order]
-        m = np.array([v["mean"] for v in vals])
-        err = np.array([[v["mean"] - v["low"] for v in vals], [v["high"] - v["mean"] for v in vals]])
-        ax.bar(range(len(order)), m, yerr=err, capsize=4, color="#4c72b0")
+        methods = [m.label for m in CLAIM1_METHODS[1:]]
+        width = 0.8 / len(methods)
+        positive = True
+        for i, lab in enumerate(methods):
+            vals = [analysis["per_env"][e]["improvement"][lab] for e in order]
+            m = np.array([v["mean"] for v in vals])
+            positive = positive and bool((m > 0).all())
+            err = np.array([[v["mean"] - v["low"] for v in vals], [v["high"] - v["mean"] for v in vals]])
+            ax.bar(np.arange(len(order)) + (i - (len(methods) - 1) / 2) * width, m, width, yerr=err, capsize=3,
+                   label=lab, color=f"C{i}")
         ax.set_xticks(range(len(order)), [f"{e}\n{STATES[e]:,} states" for e in order])
-        ax.set_ylabel("learning improvement\n(no-transfer / SEAPoT accumulated reward)")
-        if (m > 0).all():
+        ax.set_ylabel("learning improvement\n(no-transfer / method's accumulated reward)")
+        if positive:
             ax.set_yscale("log")
+        ax.legend(fontsize=7)
         ax.set_title("Claim 1: learning improvement (95% CI)")
     elif name in ("jump-start", "exploration", "baselines", "ablation"):
         fig, axes = plt.subplots(1, len(envs), figsize=(5.5 * len(envs), 4), squeeze=False)
-        labels = {"jump-start": [RMAX.label, SEAPOT.label], "exploration": [m.label for m in EXPLORERS],
-                  "baselines": [m.label for m in BASELINES], "ablation": [m.label for m in ABLATION]}[name]
+        main = [SEAPOT.label, DEFAULT.label, NO_SUBSPACE.label]
+        labels = {"jump-start": [m.label for m in CLAIM1_METHODS], "exploration": [m.label for m in EXPLORERS],
+                  "baselines": [m.label for m in BASELINES],
+                  "ablation": main + [lab + " (source learned by R-MAX)" for lab in main[:2]]}[name]
         for ax, env in zip(axes[0], envs):
             for i, lab in enumerate(labels):
                 a = data.get(env, lab, TARGETS[env].name)
@@ -197,7 +234,7 @@ def plot_claim(data: ClaimData, analysis: dict[str, Any], path: Path) -> None:
         fig, axes = plt.subplots(1, len(envs), figsize=(5.5 * len(envs), 4), squeeze=False)
         for ax, env in zip(axes[0], envs):
             regret = analysis["per_env"][env]["regret"]
-            for i, base in enumerate(("SEAPoT", SEAPOT_PAPER.label)):
+            for i, base in enumerate((SEAPOT.label, DEFAULT.label)):
                 vals = [regret[f"{base}, n = {n}"] for n in CLOSURE_SIZES]
                 m = np.array([v["mean"] for v in vals])
                 err = np.array([[v["mean"] - v["low"] for v in vals], [v["high"] - v["mean"] for v in vals]])
@@ -216,13 +253,16 @@ def plot_claim(data: ClaimData, analysis: dict[str, Any], path: Path) -> None:
         per = analysis["per_env"][env]
         names = sorted(per, key=lambda n: per[n]["delta"])
         x = np.arange(len(names))
-        for i, (key, lab) in enumerate((("accumulated_no_transfer", RMAX.label), ("accumulated_seapot", SEAPOT.label))):
-            m = np.array([per[n][key]["mean"] for n in names])
-            err = np.array([[per[n][key]["mean"] - per[n][key]["low"] for n in names],
-                            [per[n][key]["high"] - per[n][key]["mean"] for n in names]])
-            ax1.bar(x + (i - 0.5) * 0.38, m, 0.38, yerr=err, capsize=3, label=lab, color=f"C{i}")
+        width = 0.8 / len(TASK_METHODS)
+        for i, lab in enumerate(m.label for m in TASK_METHODS):
+            cis = [per[n]["methods"][lab]["accumulated"] for n in names]
+            m = np.array([c["mean"] for c in cis])
+            err = np.array([[c["mean"] - c["low"] for c in cis], [c["high"] - c["mean"] for c in cis]])
+            ax1.bar(x + (i - (len(TASK_METHODS) - 1) / 2) * width, m, width, yerr=err, capsize=2, label=lab,
+                    color=f"C{i}")
         ax1.set_xticks(x, [f"{n}\nDelta={per[n]['delta']}" for n in names])
         ax1.axhline(0, color="k", lw=0.8)
+        ax1.set_yscale("symlog", linthresh=100)
         ax1.set_ylabel(f"accumulated reward over {data.options.episodes} episodes")
         ax1.set_title("accumulated reward by task difference (95% CI)")
         ax1.legend(fontsize=8)
@@ -253,17 +293,30 @@ def _plot_spikes(ax, data: ClaimData, env: str) -> None:
 # ---- the report ----------------------------------------------------------------------------
 
 
+SOURCE_TEXT = {
+    "exact": "the source world solved exactly (source learning is sunk cost, as in the paper), and the ablation "
+             "has both SEAPoTs with a source learned by R-MAX",
+    "learned": "learned by R-MAX in the source task (m = 1, random starts; the paper's premise of incomplete prior "
+               "knowledge; its learning time is sunk cost, as in the paper)"}
+
+
 def write_report(path: Path, summaries: dict[str, dict[str, Any]]) -> None:
+    kinds = sorted({s.get("settings", {}).get("source", "exact") for s in summaries.values()})
+    source_text = " in some claims and ".join(SOURCE_TEXT.get(k, k) for k in kinds)
     lines = ["# SEAPoT: reproduction of the paper's section 7", "",
              "Written by `seapot experiment`. Each section states a claim of the paper, what was run, the "
              "measured numbers (means over runs with 95% confidence intervals) and whether they support the "
              "claim. Where the measurement disagrees with the paper, it says so: no baseline was tuned to make "
              "SEAPoT win, and every baseline runs with the defaults its module documents.", "",
              "Common settings: the paper's rewards (-1 per step, +20 on completion, -10 for an invalid pick up "
-             "or put down) and 80/20 slip dynamics; source knowledge is the exact solution of the source world "
-             "(source learning is sunk cost, as in the paper); an episode ends at the goal or at a step limit, "
-             "which the paper does not state: the env's own, 10 x the house's cells (250 taxi, 1,000 "
-             "household, 7,920 Minecraft-like); runs are seeded, and all methods share each run's seeds. "
+             "or put down) and 80/20 slip dynamics; source knowledge is " + source_text + "; an "
+             "episode ends at the goal or at a step limit, which the paper does not state: the env's own, 10 x "
+             "the house's cells (250 taxi, 1,000 household, 7,920 Minecraft-like); runs are seeded, and all "
+             "methods share each run's seeds, so every comparison is paired by run: a sign test over the runs and "
+             "a percentile-bootstrap interval of the mean difference, with the median and the worst run beside "
+             "the mean. \"SEAPoT\" is the paper's algorithm (method `seapot-paper`, docs/paper.md); beside it run "
+             "this project's default (`seapot`) and the default without sub-spaces (`no_subspace`: the target "
+             "model and planning alone), whose difference is what selective exploration added. "
              "Every method acts with the task's actions (a navigation task: forward and the two turns, as SEAPoT's "
              "sub-spaces; pick-and-place: all five); the Q-learning baselines (PPR, RS, Dyna-Q) start every Q "
              "value at r_step / (1 - gamma) = -20, the value of an episode that never ends, not 0, which is "
@@ -272,7 +325,8 @@ def write_report(path: Path, summaries: dict[str, dict[str, Any]]) -> None:
              "0.95 of its paper's short episodes; RS is one-step SARSA (lambda = 0): its traces, as Brys et al. "
              "use them, were measured to hurt here and are shown as a separate arm. docs/results/baselines.md "
              "measures each of these rules against the old defaults. Setups, measures and the baselines' "
-             "defaults are described in docs/experiments.md of the seapot repository.", ""]
+             "defaults are described in docs/experiments.md of the seapot repository. Every number below comes "
+             "from the one run this report names at its end.", ""]
     for s in summaries.values():
         st = s["settings"]
         t = s.get("timing", {})
@@ -321,8 +375,12 @@ def _time_section(summaries: dict[str, dict[str, Any]]) -> list[str]:
     for number, name, t in rows:
         lines.append(f"| {number} {name} | {t.get('seconds', 0):.0f} | {t.get('ran', 0)} | {t.get('reused', 0)} | "
                      f"{t.get('compute_seconds', 0):.0f} |")
-    codes = sorted({t.get("code", "unknown") for _, _, t in rows})
-    lines += ["", f"Total: {total:.0f} s ({total / 60:.1f} min). Code: seapot commit {', '.join(codes)}.", ""]
+    codes = {json.dumps(t.get("code", "unknown"), sort_keys=True) for _, _, t in rows}
+    loads = [t["load"] for _, _, t in rows if t.get("load")]
+    lines += ["", f"Total: {total:.0f} s ({total / 60:.1f} min)"
+              + (f"; load average (1 min) {min(loads):.2f}-{max(loads):.2f} at the claims' starts" if loads else "")
+              + ". Code: " + "; ".join(describe_code(json.loads(c)) for c in sorted(codes))
+              + ("" if len(codes) == 1 else " (**the claims ran on different code**)") + ".", ""]
     return lines
 
 
