@@ -269,3 +269,20 @@ def test_report_names_the_commit_and_a_modified_tree(monkeypatch):
     assert (code["diff"] is not None) == code["modified"]
     text = report.describe_code(code)
     assert head in text and ("modified (diff sha1" in text) == code["modified"]
+
+
+@pytest.mark.parametrize("name", list(CLAIMS))
+def test_every_claim_analyses_and_plots_its_arms(name, tmp_path):
+    from seapot.experiments import report
+
+    claim = CLAIMS[name]
+    opt = Options(runs=3, episodes=6)
+    data = _synthetic(claim, opt, lambda lab: -30.0 - len(lab) % 7)
+    data.delta_estimated.update(data.delta)
+    out = claim.analyse(data)
+    assert out["verdict"] in ("supported", "partly supported", "not supported", "measured") and out["summary"]
+    assert out["table"] and all(isinstance(line, str) for line in out["table"])
+    summary = report.claim_summary(data, out, {"seconds": 1.0})
+    json.dumps(summary)  # plain data
+    report.plot_claim(data, out, tmp_path / "f.png")
+    assert (tmp_path / "f.png").read_bytes()[:4] == b"\x89PNG"

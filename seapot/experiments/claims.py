@@ -359,9 +359,11 @@ def _compare(data: ClaimData, env: str, target: str, a: str, b: str, measure: st
     return paired(_per_run(data.get(env, a, target), measure, k), _per_run(data.get(env, b, target), measure, k))
 
 
-def _added(data: ClaimData, env: str, target: str, measure: str = "average") -> dict[str, Any]:
-    """What selective exploration added: each SEAPoT minus `no_subspace`, paired by run."""
-    return {lab: _compare(data, env, target, lab, NO_SUBSPACE.label, measure) for lab in (SEAPOT.label, DEFAULT.label)}
+def _added(data: ClaimData, env: str, target: str, measure: str = "average",
+           paper: str = SEAPOT.label) -> dict[str, Any]:
+    """What selective exploration added: each SEAPoT (the paper's is the arm labelled `paper`)
+    minus `no_subspace`, paired by run."""
+    return {lab: _compare(data, env, target, lab, NO_SUBSPACE.label, measure) for lab in (paper, DEFAULT.label)}
 
 
 def _added_text(added: dict[str, Any], measure: str = "average reward per episode") -> str:
@@ -512,7 +514,7 @@ def _analyse_exploration(data: ClaimData) -> dict[str, Any]:
         labels = [m.label for m in (*EXPLORERS, DEFAULT, NO_SUBSPACE)]
         methods = _rows(data, env, target, labels)
         rows[env] = {"optimal": opt, "tolerance": _tolerance(opt), "methods": methods,
-                     "added": _added(data, env, target)}
+                     "added": _added(data, env, target, paper=EXPLORERS[0].label)}
         for n in EXPLORER_N:
             rmax, rand, eps = (_explorer(lab, kind, n).label for lab, kind in EXPLORER_KINDS[:1] + EXPLORER_KINDS[2:])
             vs = {o: _compare(data, env, target, rmax, o) for o in (rand, eps)}
