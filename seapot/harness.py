@@ -42,13 +42,15 @@ from seapot.exceptions import ConfigError
 
 FINAL_EPISODES = 10  # "final" measures average this many last episodes of a run (all, if fewer)
 _PACKAGES = ("seapot", "voxelhome")
+_NOT_RUNS = ("experiments", "commands")  # seapot's analysis and command line: they make no run
 _fingerprint: str | None = None
 
 
 def code_fingerprint() -> str:
-    """A hash of the agent's and simulator's sources (the .py and data files of seapot and
-    voxelhome): stored runs and cached artifacts carry it, so a changed agent never reuses runs
-    of the old one. It needs no git (an installed package has the same files)."""
+    """A hash of the sources that make a run (the .py and data files of seapot and voxelhome,
+    but for seapot's analysis and command line): stored runs and cached artifacts carry it, so a
+    changed agent or simulator never reuses runs of the old one, while a changed report reuses
+    them. It needs no git (an installed package has the same files)."""
     global _fingerprint
     if _fingerprint is None:
         import importlib.util
@@ -60,7 +62,8 @@ def code_fingerprint() -> str:
             if root is None:
                 continue
             for path in sorted(p for p in root.rglob("*") if p.is_file() and "__pycache__" not in p.parts
-                               and p.suffix not in (".pyc", ".nbi", ".nbc")):
+                               and p.suffix not in (".pyc", ".nbi", ".nbc")
+                               and not (pkg == "seapot" and p.relative_to(root).parts[0] in _NOT_RUNS)):
                 h.update(f"{pkg}/{path.relative_to(root).as_posix()}\0".encode())
                 h.update(path.read_bytes())
         _fingerprint = h.hexdigest()[:16]
