@@ -500,14 +500,14 @@ class PrioritizedSweeper:
         self.threshold = float(threshold)
         self.heap = np.zeros(n_states, np.int32)
         self.pos = np.full(n_states, -1, np.int32)
-        self.prio = np.zeros(n_states)
+        self.key = np.zeros(n_states)  # key[i]: the priority of heap[i]
         self.size = 0
         self.propagated = np.array(value, dtype=np.float64, copy=True)  # what predecessors saw
         self.backups = 0  # total, for reports
 
     def push(self, s: int, priority: float = np.inf) -> None:
         """Queue state `s` (default: first, as its own model just changed)."""
-        self.size = _heap_push(self.heap, self.pos, self.prio, self.size, s, priority)
+        self.size = _heap_push(self.heap, self.pos, self.key, self.size, s, priority)
 
     def run(
         self,
@@ -522,83 +522,95 @@ class PrioritizedSweeper:
         head, nxt, sa, slot = preds
         self.size, done = _ps_run(
             arrays.succ, arrays.cont, arrays.rsa, value, self.propagated, pinned,
-            head, nxt, sa, slot, self.heap, self.pos, self.prio, self.size,
+            head, nxt, sa, slot, self.heap, self.pos, self.key, self.size,
             gamma, self.threshold, budget,
         )
         self.backups += done
         return done
 
 
+# The heap keeps each entry's key beside it (key[i] is the priority of heap[i]), so a sift
+# compares keys in one array instead of looking each state's priority up elsewhere; the
+# comparisons, and so the order states are popped in, ties included, are those of the plain
+# binary heap.
+
+
 @numba.njit(cache=True)
-def _sift_up(heap, pos, prio, i):
+def _sift_up(heap, pos, key, i):
     s = heap[i]
-    p = prio[s]
+    p = key[i]
     while i > 0:
         parent = (i - 1) // 2
-        t = heap[parent]
-        if prio[t] >= p:
+        if key[parent] >= p:
             break
+        t = heap[parent]
         heap[i] = t
+        key[i] = key[parent]
         pos[t] = i
         i = parent
     heap[i] = s
+    key[i] = p
     pos[s] = i
 
 
 @numba.njit(cache=True)
-def _sift_down(heap, pos, prio, i, size):
+def _sift_down(heap, pos, key, i, size):
     s = heap[i]
-    p = prio[s]
+    p = key[i]
     while True:
         child = 2 * i + 1
         if child >= size:
             break
-        if child + 1 < size and prio[heap[child + 1]] > prio[heap[child]]:
+        if child + 1 < size and key[child + 1] > key[child]:
             child += 1
-        t = heap[child]
-        if prio[t] <= p:
+        if key[child] <= p:
             break
+        t = heap[child]
         heap[i] = t
+        key[i] = key[child]
         pos[t] = i
         i = child
     heap[i] = s
+    key[i] = p
     pos[s] = i
 
 
 @numba.njit(cache=True)
-def _heap_push(heap, pos, prio, size, s, p):
-    if pos[s] >= 0:
-        if p > prio[s]:
-            prio[s] = p
-            _sift_up(heap, pos, prio, pos[s])
+def _heap_push(heap, pos, key, size, s, p):
+    i = pos[s]
+    if i >= 0:
+        if p > key[i]:
+            key[i] = p
+            _sift_up(heap, pos, key, i)
         return size
-    prio[s] = p
     heap[size] = s
+    key[size] = p
     pos[s] = size
-    _sift_up(heap, pos, prio, size)
+    _sift_up(heap, pos, key, size)
     return size + 1
 
 
 @numba.njit(cache=True)
-def _heap_pop(heap, pos, prio, size):
+def _heap_pop(heap, pos, key, size):
     s = heap[0]
     pos[s] = -1
-    prio[s] = 0.0
     size -= 1
     if size > 0:
-        heap[0] = heap[size]
-        pos[heap[0]] = 0
-        _sift_down(heap, pos, prio, 0, size)
+        t = heap[size]
+        heap[0] = t
+        key[0] = key[size]
+        pos[t] = 0
+        _sift_down(heap, pos, key, 0, size)
     return s, size
 
 
 @numba.njit(cache=True)
 def _ps_run(succ, cont, rsa, value, propagated, pinned, head, nxt, sa, slot,
-            heap, pos, prio, size, gamma, threshold, budget):
+            heap, pos, key, size, gamma, threshold, budget):
     a_count = succ.shape[1]
     done = 0
     while size > 0 and done != budget:
-        s, size = _heap_pop(heap, pos, prio, size)
+        s, size = _heap_pop(heap, pos, key, size)
         if pinned[s]:
             continue
         v = _backup(succ, cont, rsa, value, s, gamma)
@@ -613,6 +625,6 @@ def _ps_run(succ, cont, rsa, value, propagated, pinned, head, nxt, sa, slot,
                 p = pair // a_count
                 c = cont[p, pair % a_count, slot[e]]
                 if c > 0.0 and not pinned[p]:
-                    size = _heap_push(heap, pos, prio, size, p, gamma * c * drift)
+                    size = _heap_push(heap, pos, key, size, p, gamma * c * drift)
                 e = nxt[e]
     return size, done

@@ -188,3 +188,23 @@ def test_states_without_actions_are_worth_no_action_value():
     arrays = planning.PlanningArrays(succ, cont, rsa, np.arange(3, dtype=np.int32))
     value, _ = planning.value_iteration(arrays, 0.95)
     np.testing.assert_allclose(value, [-1.0 + 0.95 * planning.NO_ACTION_VALUE, 0.0, 0.0])
+
+
+def test_sweeper_queue_pops_highest_priority_first_with_raised_keys():
+    """The heap keeps each key beside its state: pushes, raised keys and pops stay consistent."""
+    rng = np.random.default_rng(3)
+    n = 200
+    sw = planning.PrioritizedSweeper(n, np.zeros(n))
+    best: dict[int, float] = {}
+    for _ in range(600):  # repeated pushes of the same state raise its key, never lower it
+        s, p = int(rng.integers(n)), float(rng.random())
+        sw.push(s, p)
+        best[s] = max(best.get(s, 0.0), p)
+    popped = []
+    while sw.size:
+        s, sw.size = planning._heap_pop(sw.heap, sw.pos, sw.key, sw.size)
+        popped.append(s)
+    assert sorted(popped) == sorted(best)  # each queued state once
+    keys = [best[s] for s in popped]
+    assert keys == sorted(keys, reverse=True)
+    assert (sw.pos == -1).all()
