@@ -110,7 +110,7 @@ class RMaxExplorer(Explorer):
         super().__init__(sub, ctx)
         self.q = np.zeros((0, ctx.model.n_actions))
         self.gap = np.inf  # what optimism adds to the value at the change
-        self.hopeful: set[tuple[int, int]] = set()  # pairs valued above the model in the last solve
+        self._hopeful = np.zeros((0, ctx.model.n_actions), bool)  # (local, action) valued above the model in the last solve
         self.refresh()
 
     def act(self, state: int, rng: np.random.Generator) -> int:
@@ -129,8 +129,13 @@ class RMaxExplorer(Explorer):
         model = self.ctx.model
         visits = model.experience.visits(state, action)
         if model.patched[state, action] or visits <= (self.ctx.m if model.visited[state] else model.m_new) \
-                or (state, action) in self.hopeful or self.sub.to_local(next_state) is None:
+                or self.hopeful(state, action) or self.sub.to_local(next_state) is None:
             self.refresh()
+
+    def hopeful(self, state: int, action: int) -> bool:
+        """Whether the last solve valued (state, action) above the model's prediction."""
+        i = self.sub.to_local(state)
+        return i is not None and i < self._hopeful.shape[0] and bool(self._hopeful[i, action])
 
     def greedy(self, state: int) -> int | None:
         i = self.sub.to_local(state)
@@ -201,7 +206,7 @@ class RMaxExplorer(Explorer):
         rsa[:, ~allowed] = -np.inf
         replaced &= allowed[None, :]
         hopeful = replaced | ((bonus > 0) & allowed[None, :])
-        self.hopeful = {(int(parent[i]), int(a)) for i, a in np.argwhere(hopeful)}
+        self._hopeful = hopeful  # local indices are stable: M' only grows at the end
         plain_rsa, plain_cont = rsa.copy(), cont
         rsa = np.where(replaced, ctx.bound, rsa + np.where(allowed[None, :], bonus, 0.0))
         cont = np.where(replaced[:, :, None], 0.0, cont)
@@ -213,7 +218,7 @@ class RMaxExplorer(Explorer):
         self._plain_cont = np.ascontiguousarray(np.where(succ_l >= 0, plain_cont, 0.0))
         self._plain_rsa = plain_rsa
         succ = np.maximum(succ_l, 0).astype(np.int32)
-        goal = ~np.isin(parent, sub.closure)
+        goal = ~_member(parent, sub.closure, model.n_states)
         value = np.zeros(L)
         value[goal] = ctx.potential(parent[goal]) if goal.any() else 0.0
         order = np.flatnonzero(~goal).astype(np.int32)
@@ -262,7 +267,7 @@ def optimism(ctx: ExplorerContext, parent: np.ndarray, unknown: np.ndarray) -> t
         replaced = unknown.copy()
     else:
         replaced = np.zeros(unknown.shape, bool)
-        near = np.isin(parent, ctx.near) if ctx.near is not None else np.zeros(parent.size, bool)
+        near = _member(parent, ctx.near, m.n_states) if ctx.near is not None else np.zeros(parent.size, bool)
         untested_end = (p > 0) & done & (reward < ctx.bound) & ~m.arrived[succ]
         bonus = ctx.gamma * ctx.bound * np.where(untested_end, p, 0.0).sum(axis=2) * near[:, None]
     if ctx.opened:
@@ -273,12 +278,27 @@ def optimism(ctx: ExplorerContext, parent: np.ndarray, unknown: np.ndarray) -> t
     return replaced, bonus
 
 
+def _member(states: np.ndarray, of: np.ndarray, n_states: int) -> np.ndarray:
+    """`np.isin(states, of)` by a look-up table (isin sorts; this runs on every re-solve)."""
+    inside = np.zeros(n_states, bool)
+    inside[of] = True
+    return inside[states]
+
+
+def _widened(x: np.ndarray, width: int) -> np.ndarray:
+    """`x` zero-padded to `width` slots on its last axis (np.pad, without its set-up cost)."""
+    if x.shape[2] == width:
+        return x
+    out = np.zeros(x.shape[:2] + (width,), x.dtype)
+    out[:, :, :x.shape[2]] = x
+    return out
+
+
 def _empirical(seen, parent, K, known, succ_p, cont, rsa):
     """Rows of tried pairs as seen in the target only (R-MAX learning T' afresh)."""
     n = seen.succ.shape[2]
     width = max(K, n)
-    pad = ((0, 0), (0, 0), (0, width - K))
-    succ_p, cont = np.pad(succ_p, pad), np.pad(cont, pad)
+    succ_p, cont = _widened(succ_p, width), _widened(cont, width)
     total = np.maximum(seen.total[parent], 1)[:, :, None]
     p = seen.count[parent] / total
     e_succ = np.zeros_like(succ_p)

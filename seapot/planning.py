@@ -134,21 +134,7 @@ class TopologicalLayout:
 
     @classmethod
     def build(cls, arrays: PlanningArrays) -> TopologicalLayout:
-        s_count = arrays.n_states
-        active = np.zeros(s_count, np.bool_)
-        active[arrays.order] = True
-        rank = np.empty(s_count, np.int64)
-        rank[arrays.order] = np.arange(arrays.order.shape[0])
-        comp, _ = _scc(arrays.succ, arrays.cont, active)
-        act = arrays.order.astype(np.int64)
-        act = act[np.lexsort((rank[act], comp[act]))]
-        perm = np.concatenate([act, np.flatnonzero(~active)]).astype(np.int64)
-        succ, cont, rsa = _permute(arrays.succ, arrays.cont, arrays.rsa, perm)
-        c_sorted = comp[act]
-        starts = np.flatnonzero(np.diff(c_sorted)) + 1
-        block_ptr = np.concatenate([[0], starts, [act.shape[0]]]).astype(np.int64)
-        closed = _closed_blocks(succ, cont, rsa, block_ptr)
-        return cls(perm, succ, cont, rsa, block_ptr, closed, act.shape[0])
+        return cls(*_layout(arrays.succ, arrays.cont, arrays.rsa, arrays.order))
 
     @property
     def n_blocks(self) -> int:
@@ -166,6 +152,42 @@ class TopologicalLayout:
                                 gamma, thresh, tol_block, max_sweeps, buf)
         value[self.perm] = v
         return int(-(-backups // self.n_active))
+
+
+@numba.njit(cache=True)
+def _layout(succ, cont, rsa, order):
+    """The pieces of a `TopologicalLayout`, in one compiled call (it is built on every solve,
+    and sub-space MDPs are solved often): active states sorted by (component, rank in
+    `order`), pinned states after them, the permuted model, block starts, closed blocks."""
+    s_count = succ.shape[0]
+    n_active = order.shape[0]
+    active = np.zeros(s_count, np.bool_)
+    rank = np.empty(s_count, np.int64)
+    for i in range(n_active):
+        active[order[i]] = True
+        rank[order[i]] = i
+    comp, _ = _scc(succ, cont, active)
+    sort_key = np.empty(n_active, np.int64)  # unique, as ranks are: the order is that of a lexsort
+    for i in range(n_active):
+        s = order[i]
+        sort_key[i] = comp[s] * n_active + rank[s]
+    act = order[np.argsort(sort_key)].astype(np.int64)
+    perm = np.empty(s_count, np.int64)
+    perm[:n_active] = act
+    j = n_active
+    for s in range(s_count):
+        if not active[s]:
+            perm[j] = s
+            j += 1
+    succ_p, cont_p, rsa_p = _permute(succ, cont, rsa, perm)
+    starts = [0]
+    for i in range(1, n_active):
+        if comp[act[i]] != comp[act[i - 1]]:
+            starts.append(i)
+    starts.append(n_active)
+    block_ptr = np.array(starts, np.int64)
+    closed = _closed_blocks(succ_p, cont_p, rsa_p, block_ptr)
+    return perm, succ_p, cont_p, rsa_p, block_ptr, closed, n_active
 
 
 @numba.njit(cache=True)

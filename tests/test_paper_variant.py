@@ -131,3 +131,15 @@ def test_seapot_paper_is_one_make_agent_call():
     source, env = _doorway_case()
     agent = make_agent("seapot-paper", env, source=source, seed=0)
     assert dataclasses.asdict(agent.config) == dataclasses.asdict(SeapotConfig.paper())
+
+
+def test_explorer_lookups_match_numpy():
+    """M' is rebuilt on every re-solve; its look-up table and widening stand in for isin and pad."""
+    from seapot.explorers import _member, _widened
+
+    rng = np.random.default_rng(0)
+    states, of = rng.integers(50, size=30), rng.integers(50, size=7)
+    assert (_member(states, of, 50) == np.isin(states, of)).all()
+    x = rng.random((4, 3, 2))
+    assert np.array_equal(_widened(x, 5), np.pad(x, ((0, 0), (0, 0), (0, 3))))
+    assert _widened(x, 2) is x

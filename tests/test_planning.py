@@ -208,3 +208,25 @@ def test_sweeper_queue_pops_highest_priority_first_with_raised_keys():
     keys = [best[s] for s in popped]
     assert keys == sorted(keys, reverse=True)
     assert (sw.pos == -1).all()
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_layout_sorts_by_component_then_order_and_pins_the_rest_last(seed):
+    """The compiled layout puts active states in (component, rank in `order`) order, as a
+    lexsort would, and its blocks are exactly the components."""
+    rng = np.random.default_rng(seed)
+    mdp = random_mdp(rng, self_loops=True, p_done=0.05)
+    arrays = planning.PlanningArrays.from_mdp(mdp)
+    arrays.order = arrays.order[rng.random(arrays.order.size) < 0.8]  # some states pinned
+    layout = arrays.layout()
+    active = np.zeros(arrays.n_states, bool)
+    active[arrays.order] = True
+    comp, _ = planning._scc(arrays.succ, arrays.cont, active)
+    rank = np.empty(arrays.n_states, np.int64)
+    rank[arrays.order] = np.arange(arrays.order.size)
+    act = arrays.order[np.lexsort((rank[arrays.order], comp[arrays.order]))]
+    assert layout.perm[:act.size].tolist() == act.tolist()
+    assert layout.perm[act.size:].tolist() == np.flatnonzero(~active).tolist()
+    blocks = [comp[layout.perm[lo:hi]] for lo, hi in zip(layout.block_ptr[:-1], layout.block_ptr[1:])]
+    assert all(b.size and (b == b[0]).all() for b in blocks)
+    assert len({int(b[0]) for b in blocks}) == len(blocks)
