@@ -13,7 +13,9 @@ needs to guarantee a max-norm error of `--tol`; only `run()` is timed.
 
 The episode rates print R-MAX learning's steps/s beside the env alone's, measured back to back
 `--rate-repeats` times, and the median ratio learning / env alone (issue 12: the ratio, not
-the absolute rate, is the measure on a machine whose load moves).
+the absolute rate, is the measure on a machine whose load moves). The env alone replays the
+learning run's own resets (seeds included) and actions, so both do the same env work: random
+actions make other episodes (longer, more pick-up failures, fewer seeded resets).
 
 Run: python benchmarks/planning.py [--steps N] [--replan-steps N] [--repeats R]
      [--rate-repeats R] [--only solve|replan|rates]
@@ -181,10 +183,29 @@ def replanning(env_id: str, steps: int, seed: int, baseline_every: int) -> None:
               f"{np.median(b) / med:,.0f}x faster at the median")
 
 
-def learning_rate(env_id: str, steps: int, seed: int) -> tuple[float, int, int]:
-    """Steps per second of a fresh R-MAX agent learning for `steps` steps: (rate, episodes, known)."""
-    env = gym.make(env_id)
-    adapter = make_adapter(env)
+class _Recording:
+    """Passes calls through to an env and records the reset seeds and actions it was given."""
+
+    def __init__(self, env) -> None:
+        self.env, self.calls = env, []
+
+    def reset(self, seed=None, options=None):
+        self.calls.append(("reset", seed))
+        return self.env.reset(seed=seed, options=options)
+
+    def step(self, action):
+        self.calls.append(("step", action))
+        return self.env.step(action)
+
+    def __getattr__(self, name):
+        return getattr(self.env, name)
+
+
+def learning_rate(env_id: str, steps: int, seed: int) -> tuple[float, int, int, list]:
+    """Steps per second of a fresh R-MAX agent learning for `steps` steps:
+    (rate, episodes, known, the env calls it made)."""
+    env = _Recording(gym.make(env_id))
+    adapter = make_adapter(env.env)
     agent = RMaxAgent(adapter.n_states, adapter.n_actions, RMaxConfig())
     rng = np.random.default_rng(seed)
     done_steps, episodes = 0, 0
@@ -192,19 +213,20 @@ def learning_rate(env_id: str, steps: int, seed: int) -> tuple[float, int, int]:
     while done_steps < steps:
         done_steps += run_episode(env, agent, adapter, rng).steps
         episodes += 1
-    return done_steps / (time.perf_counter() - t0), episodes, agent.n_known
+    return done_steps / (time.perf_counter() - t0), episodes, agent.n_known, env.calls
 
 
-def env_rate(env_id: str, steps: int, seed: int) -> float:
-    """Steps per second of the env alone, random actions, resets included."""
+def env_rate(env_id: str, calls: list) -> float:
+    """Steps per second of the env alone, replaying a learning run's resets (with their
+    seeds) and actions: the same env work the learning loop did, without the agent."""
     env = gym.make(env_id)
-    actions = np.random.default_rng(seed).integers(int(env.action_space.n), size=steps).tolist()
-    env.reset(seed=seed)
+    steps = sum(1 for kind, _ in calls if kind == "step")
     t0 = time.perf_counter()
-    for a in actions:
-        _, _, terminated, truncated, _ = env.step(a)
-        if terminated or truncated:
-            env.reset()
+    for kind, arg in calls:
+        if kind == "step":
+            env.step(arg)
+        else:
+            env.reset(seed=arg)
     return steps / (time.perf_counter() - t0)
 
 
@@ -217,9 +239,9 @@ def episodes_rate(env_id: str, steps: int, seed: int, repeats: int) -> None:
     """
     learn, raw, ratios = [], [], []
     for _ in range(repeats):  # one seed: every repeat does the same work, only the machine varies
-        rate, episodes, known = learning_rate(env_id, steps, seed)
+        rate, episodes, known, calls = learning_rate(env_id, steps, seed)
         learn.append(rate)
-        raw.append(env_rate(env_id, steps, seed))
+        raw.append(env_rate(env_id, calls))
         ratios.append(learn[-1] / raw[-1])
     lm, em, rm = np.median(learn), np.median(raw), np.median(ratios)
     print(f"{env_id:26s} R-MAX learning {lm:9,.0f} steps/s, env alone {em:9,.0f} steps/s -> "
