@@ -236,8 +236,9 @@ class RMaxExplorer(Explorer):
         else:
             succ = model.arrays.succ[closure][:, self.actions]
             live = model.prob[closure][:, self.actions] > 0
-        for t in np.unique(succ[live]).tolist():
-            if sub.to_local(t) is None:
+        ts = np.unique(succ[live])
+        for t in ts[~_member(ts, np.asarray(sub.parent, dtype=np.int64), model.n_states)].tolist():
+            if sub.to_local(t) is None:  # (always: the look-up table only skips states in M')
                 if model.visited[t]:
                     sub.add_state(t, float(self.ctx.potential(np.array([t]))[0]))
                 else:  # new ground: explored as part of the closure
