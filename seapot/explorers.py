@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable
 
+import numba
 import numpy as np
 
 from seapot import planning
@@ -203,21 +204,11 @@ class RMaxExplorer(Explorer):
         replaced, bonus = optimism(ctx, parent, ~known)
         allowed = np.zeros(A, bool)
         allowed[self.actions] = True
-        rsa[:, ~allowed] = -np.inf
-        replaced &= allowed[None, :]
-        hopeful = replaced | ((bonus > 0) & allowed[None, :])
-        self._hopeful = hopeful  # local indices are stable: M' only grows at the end
-        plain_rsa, plain_cont = rsa.copy(), cont
-        rsa = np.where(replaced, ctx.bound, rsa + np.where(allowed[None, :], bonus, 0.0))
-        cont = np.where(replaced[:, :, None], 0.0, cont)
-        # Successors outside M' only sit on padding (real ones were admitted as goals).
         lut = np.full(model.n_states, -1, np.int64)
         lut[parent] = np.arange(L)
-        succ_l = lut[succ_p]
-        cont = np.where(succ_l >= 0, cont, 0.0)
-        self._plain_cont = np.ascontiguousarray(np.where(succ_l >= 0, plain_cont, 0.0))
-        self._plain_rsa = plain_rsa
-        succ = np.maximum(succ_l, 0).astype(np.int32)
+        succ, cont, rsa, self._plain_cont, self._plain_rsa, hopeful = _assemble(
+            succ_p, cont, rsa, replaced, bonus, allowed, float(ctx.bound), lut)
+        self._hopeful = hopeful  # local indices are stable: M' only grows at the end
         goal = ~_member(parent, sub.closure, model.n_states)
         value = np.zeros(L)
         value[goal] = ctx.potential(parent[goal]) if goal.any() else 0.0
@@ -279,6 +270,41 @@ def optimism(ctx: ExplorerContext, parent: np.ndarray, unknown: np.ndarray) -> t
     return replaced, bonus
 
 
+@numba.njit(cache=True)
+def _assemble(succ_p, cont, rsa, replaced, bonus, allowed, bound, lut):
+    """M' in local indices, with optimism and without (the plain rows), in one pass.
+
+    Actions outside A' are forbidden; an allowed replaced pair is worth the bound outright
+    (no continuation); the others get their bonus. Successors outside M' (`lut` -1) only sit
+    on padding (real ones were admitted as goals), so their continuation is dropped.
+
+    Returns:
+        (succ int32, cont, rsa, plain cont, plain rsa, hopeful: valued above the model).
+    """
+    L, A, K = succ_p.shape
+    succ = np.empty((L, A, K), np.int32)
+    cont_o = np.empty((L, A, K))
+    plain_cont = np.empty((L, A, K))
+    rsa_o = np.empty((L, A))
+    plain_rsa = np.empty((L, A))
+    hopeful = np.empty((L, A), np.bool_)
+    for i in range(L):
+        for a in range(A):
+            ok = allowed[a]
+            r = rsa[i, a] if ok else -np.inf
+            rep = replaced[i, a] and ok
+            hopeful[i, a] = rep or (bonus[i, a] > 0 and ok)
+            plain_rsa[i, a] = r
+            rsa_o[i, a] = bound if rep else r + (bonus[i, a] if ok else 0.0)
+            for k in range(K):
+                t = lut[succ_p[i, a, k]]
+                c = cont[i, a, k] if t >= 0 else 0.0
+                plain_cont[i, a, k] = c
+                cont_o[i, a, k] = 0.0 if rep else c
+                succ[i, a, k] = max(t, 0)
+    return succ, cont_o, rsa_o, plain_cont, plain_rsa, hopeful
+
+
 def _member(states: np.ndarray, of: np.ndarray, n_states: int) -> np.ndarray:
     """`np.isin(states, of)` by a look-up table (isin sorts; this runs on every re-solve)."""
     inside = np.zeros(n_states, bool)
@@ -297,18 +323,35 @@ def _widened(x: np.ndarray, width: int) -> np.ndarray:
 
 def _empirical(seen, parent, K, known, succ_p, cont, rsa):
     """Rows of tried pairs as seen in the target only (R-MAX learning T' afresh)."""
-    n = seen.succ.shape[2]
-    width = max(K, n)
-    succ_p, cont = _widened(succ_p, width), _widened(cont, width)
-    total = np.maximum(seen.total[parent], 1)[:, :, None]
-    p = seen.count[parent] / total
-    e_succ = np.zeros_like(succ_p)
-    e_succ[:, :, :n] = seen.succ[parent]
-    e_cont = np.zeros_like(cont)
-    e_cont[:, :, :n] = np.where(seen.done[parent], 0.0, p)
-    e_rsa = seen.reward_sum[parent].sum(axis=2) / total[:, :, 0]
-    k3 = known[:, :, None]
-    return np.where(k3, e_succ, succ_p), np.where(k3, e_cont, cont), np.where(known, e_rsa, rsa)
+    total = np.maximum(seen.total[parent], 1)
+    e_rsa = seen.reward_sum[parent].sum(axis=2) / total  # numpy's summation order, kept
+    succ_o, cont_o = _empirical_rows(seen.succ, seen.count, seen.done, total, parent, known,
+                                     succ_p, cont)
+    return succ_o, cont_o, np.where(known, e_rsa, rsa)
+
+
+@numba.njit(cache=True)
+def _empirical_rows(s_succ, s_count, s_done, total, parent, known, succ_p, cont):
+    """Successors and continuations of `_empirical`, max(K, n) slots wide: a known pair's
+    outcomes as seen (count / total, 0 where the outcome ended the episode), the others'
+    rows as given (zero-padded)."""
+    L, A, K = succ_p.shape
+    n = s_succ.shape[2]
+    W = max(K, n)
+    succ_o = np.zeros((L, A, W), np.int64)
+    cont_o = np.zeros((L, A, W))
+    for i in range(L):
+        s = parent[i]
+        for a in range(A):
+            if known[i, a]:
+                for k in range(n):
+                    succ_o[i, a, k] = s_succ[s, a, k]
+                    cont_o[i, a, k] = 0.0 if s_done[s, a, k] else s_count[s, a, k] / total[i, a]
+            else:
+                for k in range(K):
+                    succ_o[i, a, k] = succ_p[i, a, k]
+                    cont_o[i, a, k] = cont[i, a, k]
+    return succ_o, cont_o
 
 
 class QLearningExplorer(Explorer):

@@ -143,3 +143,42 @@ def test_explorer_lookups_match_numpy():
     x = rng.random((4, 3, 2))
     assert np.array_equal(_widened(x, 5), np.pad(x, ((0, 0), (0, 0), (0, 3))))
     assert _widened(x, 2) is x
+
+
+def test_compiled_subspace_rows_match_the_numpy_formulas():
+    """`_assemble` and `_empirical_rows` build M' in one pass each; these are the array
+    formulas they replace, on random rows (forbidden actions, replaced pairs, bonuses,
+    successors outside M', known pairs with outcomes that end the episode)."""
+    from seapot.explorers import _assemble, _empirical_rows
+
+    rng = np.random.default_rng(1)
+    L, A, K, S, n = 7, 4, 3, 20, 5
+    parent = rng.choice(S, L, replace=False)
+    lut = np.full(S, -1, np.int64)
+    lut[parent] = np.arange(L)
+    succ_p = rng.integers(S, size=(L, A, K)).astype(np.int64)
+    cont, rsa = rng.random((L, A, K)), rng.normal(size=(L, A))
+    replaced, bonus = rng.random((L, A)) < 0.3, np.where(rng.random((L, A)) < 0.3, rng.random((L, A)), 0.0)
+    allowed = np.array([True, True, False, True])
+    succ, c, r, pc, pr, hop = _assemble(succ_p, cont, rsa, replaced, bonus, allowed, 9.0, lut)
+    ref_rsa = np.where(allowed[None, :], rsa, -np.inf)
+    rep = replaced & allowed[None, :]
+    succ_l = lut[succ_p]
+    assert np.array_equal(hop, rep | ((bonus > 0) & allowed[None, :]))
+    assert np.array_equal(pr, ref_rsa)
+    assert np.array_equal(r, np.where(rep, 9.0, ref_rsa + np.where(allowed[None, :], bonus, 0.0)))
+    assert np.array_equal(pc, np.where(succ_l >= 0, cont, 0.0))
+    assert np.array_equal(c, np.where(succ_l >= 0, np.where(rep[:, :, None], 0.0, cont), 0.0))
+    assert np.array_equal(succ, np.maximum(succ_l, 0))
+
+    s_succ = rng.integers(S, size=(S, A, n)).astype(np.int32)
+    s_count = rng.integers(0, 4, size=(S, A, n))
+    s_done = rng.random((S, A, n)) < 0.3
+    total = np.maximum(s_count[parent].sum(axis=2), 1)
+    known = rng.random((L, A)) < 0.5
+    e_succ, e_cont = _empirical_rows(s_succ, s_count, s_done, total, parent, known, succ_p, cont)
+    pad = ((0, 0), (0, 0), (0, n - K))
+    k3 = known[:, :, None]
+    assert np.array_equal(e_succ, np.where(k3, s_succ[parent], np.pad(succ_p, pad)))
+    p = np.where(s_done[parent], 0.0, s_count[parent] / total[:, :, None])
+    assert np.array_equal(e_cont, np.where(k3, p, np.pad(cont, pad)))
