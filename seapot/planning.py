@@ -579,17 +579,20 @@ def _sift_up(heap, pos, key, i):
 def _sift_down(heap, pos, key, i, size):
     s = heap[i]
     p = key[i]
-    while True:
+    half = size // 2  # the positions that have a child
+    while i < half:
         child = 2 * i + 1
-        if child >= size:
-            break
-        if child + 1 < size and key[child + 1] > key[child]:
-            child += 1
-        if key[child] <= p:
+        kc = key[child]
+        if child + 1 < size:
+            k2 = key[child + 1]
+            if k2 > kc:
+                child += 1
+                kc = k2
+        if kc <= p:
             break
         t = heap[child]
         heap[i] = t
-        key[i] = key[child]
+        key[i] = kc
         pos[t] = i
         i = child
     heap[i] = s
@@ -645,7 +648,7 @@ def _ps_run(succ, cont, rsa, value, propagated, pinned, head, nxt, sa, slot,
             while e >= 0:
                 pair = sa[e]
                 p = pair // a_count
-                c = cont[p, pair % a_count, slot[e]]
+                c = cont[p, pair - p * a_count, slot[e]]
                 if c > 0.0 and not pinned[p]:
                     size = _heap_push(heap, pos, key, size, p, gamma * c * drift)
                 e = nxt[e]

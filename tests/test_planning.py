@@ -191,23 +191,26 @@ def test_states_without_actions_are_worth_no_action_value():
 
 
 def test_sweeper_queue_pops_highest_priority_first_with_raised_keys():
-    """The heap keeps each key beside its state: pushes, raised keys and pops stay consistent."""
+    """The heap keeps each key beside its state: interleaved pushes, raised keys and pops
+    always pop the largest pending key, each queued state once."""
     rng = np.random.default_rng(3)
-    n = 200
+    n = 300
     sw = planning.PrioritizedSweeper(n, np.zeros(n))
-    best: dict[int, float] = {}
-    for _ in range(600):  # repeated pushes of the same state raise its key, never lower it
-        s, p = int(rng.integers(n)), float(rng.random())
-        sw.push(s, p)
-        best[s] = max(best.get(s, 0.0), p)
-    popped = []
-    while sw.size:
+    pending: dict[int, float] = {}
+    for _ in range(20):
+        for _ in range(int(rng.integers(1, 200))):  # repeated pushes raise a key, never lower it
+            s, p = int(rng.integers(n)), float(rng.random())
+            sw.push(s, p)
+            pending[s] = max(pending.get(s, 0.0), p)
+        for _ in range(int(rng.integers(1, sw.size + 1))):
+            s, sw.size = planning._heap_pop(sw.heap, sw.pos, sw.key, sw.size)
+            assert pending.pop(s) >= max(pending.values(), default=0.0)
+            assert sw.pos[s] == -1
+    assert sorted(pending) == sorted(sw.heap[:sw.size].tolist())
+    while sw.size:  # down to the last few, where a sift has one child to look at
         s, sw.size = planning._heap_pop(sw.heap, sw.pos, sw.key, sw.size)
-        popped.append(s)
-    assert sorted(popped) == sorted(best)  # each queued state once
-    keys = [best[s] for s in popped]
-    assert keys == sorted(keys, reverse=True)
-    assert (sw.pos == -1).all()
+        assert pending.pop(s) >= max(pending.values(), default=0.0)
+    assert not pending
 
 
 @pytest.mark.parametrize("seed", range(4))
