@@ -577,8 +577,13 @@ def _sift_up(heap, pos, key, i):
 
 @numba.njit(cache=True)
 def _sift_down(heap, pos, key, i, size):
+    """Floyd's sift-down: the hole walks the larger-child path to the bottom (one comparison
+    a level instead of two), then the element climbs back over the keys <= its own. It lands
+    where the textbook sift-down stops (above the first child on that path whose key is <=
+    its own), so the heap, and the pop order with ties, are the same."""
     s = heap[i]
     p = key[i]
+    top = i
     half = size // 2  # the positions that have a child
     while i < half:
         child = 2 * i + 1
@@ -588,13 +593,20 @@ def _sift_down(heap, pos, key, i, size):
             if k2 > kc:
                 child += 1
                 kc = k2
-        if kc <= p:
-            break
         t = heap[child]
         heap[i] = t
         key[i] = kc
         pos[t] = i
         i = child
+    while i > top:
+        parent = (i - 1) // 2
+        if key[parent] > p:
+            break
+        t = heap[parent]
+        heap[i] = t
+        key[i] = key[parent]
+        pos[t] = i
+        i = parent
     heap[i] = s
     key[i] = p
     pos[s] = i

@@ -233,3 +233,64 @@ def test_layout_sorts_by_component_then_order_and_pins_the_rest_last(seed):
     blocks = [comp[layout.perm[lo:hi]] for lo, hi in zip(layout.block_ptr[:-1], layout.block_ptr[1:])]
     assert all(b.size and (b == b[0]).all() for b in blocks)
     assert len({int(b[0]) for b in blocks}) == len(blocks)
+
+
+def _textbook_pops(ops):
+    """A plain binary max-heap with raise-key, the sweeper's reference: (pop order, queued)."""
+    heap, key = [], {}
+
+    def up(i):
+        while i > 0 and key[heap[(i - 1) // 2]] < key[heap[i]]:
+            heap[i], heap[(i - 1) // 2] = heap[(i - 1) // 2], heap[i]
+            i = (i - 1) // 2
+
+    out = []
+    for op, s, p in ops:
+        if op == "push":
+            if s in key:
+                if p > key[s]:
+                    key[s] = p
+                    up(heap.index(s))
+            else:
+                key[s] = p
+                heap.append(s)
+                up(len(heap) - 1)
+        else:
+            top, last = heap[0], heap.pop()
+            if heap:
+                heap[0], i = last, 0
+                while 2 * i + 1 < len(heap):
+                    c = 2 * i + 1
+                    if c + 1 < len(heap) and key[heap[c + 1]] > key[heap[c]]:
+                        c += 1
+                    if key[heap[c]] <= key[heap[i]]:
+                        break
+                    heap[i], heap[c] = heap[c], heap[i]
+                    i = c
+            del key[top]
+            out.append(top)
+    return out, set(key)
+
+
+def test_sweeper_queue_breaks_ties_as_a_textbook_heap():
+    """Equal priorities are common (predecessors reached with the same probability), and
+    which of them is backed up first changes the values: the pop order, ties included, is
+    that of a plain binary heap."""
+    rng = np.random.default_rng(5)
+    n = 60
+    ops = []
+    for _ in range(30):
+        for _ in range(int(rng.integers(1, 30))):  # priorities 1, 2, 3: many ties
+            ops.append(("push", int(rng.integers(n)), float(rng.integers(1, 4))))
+        queued = _textbook_pops(ops)[1]
+        ops += [("pop", -1, 0.0)] * int(rng.integers(0, len(queued) + 1))
+    ops += [("pop", -1, 0.0)] * len(_textbook_pops(ops)[1])  # and drain it
+    sw = planning.PrioritizedSweeper(n, np.zeros(n))
+    got = []
+    for op, s, p in ops:
+        if op == "push":
+            sw.push(s, p)
+        else:
+            s, sw.size = planning._heap_pop(sw.heap, sw.pos, sw.key, sw.size)
+            got.append(s)
+    assert got == _textbook_pops(ops)[0]
