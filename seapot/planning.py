@@ -134,21 +134,7 @@ class TopologicalLayout:
 
     @classmethod
     def build(cls, arrays: PlanningArrays) -> TopologicalLayout:
-        s_count = arrays.n_states
-        active = np.zeros(s_count, np.bool_)
-        active[arrays.order] = True
-        rank = np.empty(s_count, np.int64)
-        rank[arrays.order] = np.arange(arrays.order.shape[0])
-        comp, _ = _scc(arrays.succ, arrays.cont, active)
-        act = arrays.order.astype(np.int64)
-        act = act[np.lexsort((rank[act], comp[act]))]
-        perm = np.concatenate([act, np.flatnonzero(~active)]).astype(np.int64)
-        succ, cont, rsa = _permute(arrays.succ, arrays.cont, arrays.rsa, perm)
-        c_sorted = comp[act]
-        starts = np.flatnonzero(np.diff(c_sorted)) + 1
-        block_ptr = np.concatenate([[0], starts, [act.shape[0]]]).astype(np.int64)
-        closed = _closed_blocks(succ, cont, rsa, block_ptr)
-        return cls(perm, succ, cont, rsa, block_ptr, closed, act.shape[0])
+        return cls(*_layout(arrays.succ, arrays.cont, arrays.rsa, arrays.order))
 
     @property
     def n_blocks(self) -> int:
@@ -166,6 +152,42 @@ class TopologicalLayout:
                                 gamma, thresh, tol_block, max_sweeps, buf)
         value[self.perm] = v
         return int(-(-backups // self.n_active))
+
+
+@numba.njit(cache=True)
+def _layout(succ, cont, rsa, order):
+    """The pieces of a `TopologicalLayout`, in one compiled call (it is built on every solve,
+    and sub-space MDPs are solved often): active states sorted by (component, rank in
+    `order`), pinned states after them, the permuted model, block starts, closed blocks."""
+    s_count = succ.shape[0]
+    n_active = order.shape[0]
+    active = np.zeros(s_count, np.bool_)
+    rank = np.empty(s_count, np.int64)
+    for i in range(n_active):
+        active[order[i]] = True
+        rank[order[i]] = i
+    comp, _ = _scc(succ, cont, active)
+    sort_key = np.empty(n_active, np.int64)  # unique, as ranks are: the order is that of a lexsort
+    for i in range(n_active):
+        s = order[i]
+        sort_key[i] = comp[s] * n_active + rank[s]
+    act = order[np.argsort(sort_key)].astype(np.int64)
+    perm = np.empty(s_count, np.int64)
+    perm[:n_active] = act
+    j = n_active
+    for s in range(s_count):
+        if not active[s]:
+            perm[j] = s
+            j += 1
+    succ_p, cont_p, rsa_p = _permute(succ, cont, rsa, perm)
+    starts = [0]
+    for i in range(1, n_active):
+        if comp[act[i]] != comp[act[i - 1]]:
+            starts.append(i)
+    starts.append(n_active)
+    block_ptr = np.array(starts, np.int64)
+    closed = _closed_blocks(succ_p, cont_p, rsa_p, block_ptr)
+    return perm, succ_p, cont_p, rsa_p, block_ptr, closed, n_active
 
 
 @numba.njit(cache=True)
@@ -500,14 +522,14 @@ class PrioritizedSweeper:
         self.threshold = float(threshold)
         self.heap = np.zeros(n_states, np.int32)
         self.pos = np.full(n_states, -1, np.int32)
-        self.prio = np.zeros(n_states)
+        self.key = np.zeros(n_states)  # key[i]: the priority of heap[i]
         self.size = 0
         self.propagated = np.array(value, dtype=np.float64, copy=True)  # what predecessors saw
         self.backups = 0  # total, for reports
 
     def push(self, s: int, priority: float = np.inf) -> None:
         """Queue state `s` (default: first, as its own model just changed)."""
-        self.size = _heap_push(self.heap, self.pos, self.prio, self.size, s, priority)
+        self.size = _heap_push(self.heap, self.pos, self.key, self.size, s, priority)
 
     def run(
         self,
@@ -522,83 +544,110 @@ class PrioritizedSweeper:
         head, nxt, sa, slot = preds
         self.size, done = _ps_run(
             arrays.succ, arrays.cont, arrays.rsa, value, self.propagated, pinned,
-            head, nxt, sa, slot, self.heap, self.pos, self.prio, self.size,
+            head, nxt, sa, slot, self.heap, self.pos, self.key, self.size,
             gamma, self.threshold, budget,
         )
         self.backups += done
         return done
 
 
+# The heap keeps each entry's key beside it (key[i] is the priority of heap[i]), so a sift
+# compares keys in one array instead of looking each state's priority up elsewhere; the
+# comparisons, and so the order states are popped in, ties included, are those of the plain
+# binary heap.
+
+
 @numba.njit(cache=True)
-def _sift_up(heap, pos, prio, i):
+def _sift_up(heap, pos, key, i):
     s = heap[i]
-    p = prio[s]
+    p = key[i]
     while i > 0:
         parent = (i - 1) // 2
-        t = heap[parent]
-        if prio[t] >= p:
+        if key[parent] >= p:
             break
+        t = heap[parent]
         heap[i] = t
+        key[i] = key[parent]
         pos[t] = i
         i = parent
     heap[i] = s
+    key[i] = p
     pos[s] = i
 
 
 @numba.njit(cache=True)
-def _sift_down(heap, pos, prio, i, size):
+def _sift_down(heap, pos, key, i, size):
+    """Floyd's sift-down: the hole walks the larger-child path to the bottom (one comparison
+    a level instead of two), then the element climbs back over the keys <= its own. It lands
+    where the textbook sift-down stops (above the first child on that path whose key is <=
+    its own), so the heap, and the pop order with ties, are the same."""
     s = heap[i]
-    p = prio[s]
-    while True:
+    p = key[i]
+    top = i
+    half = size // 2  # the positions that have a child
+    while i < half:
         child = 2 * i + 1
-        if child >= size:
-            break
-        if child + 1 < size and prio[heap[child + 1]] > prio[heap[child]]:
-            child += 1
+        kc = key[child]
+        if child + 1 < size:
+            k2 = key[child + 1]
+            if k2 > kc:
+                child += 1
+                kc = k2
         t = heap[child]
-        if prio[t] <= p:
-            break
         heap[i] = t
+        key[i] = kc
         pos[t] = i
         i = child
+    while i > top:
+        parent = (i - 1) // 2
+        if key[parent] > p:
+            break
+        t = heap[parent]
+        heap[i] = t
+        key[i] = key[parent]
+        pos[t] = i
+        i = parent
     heap[i] = s
+    key[i] = p
     pos[s] = i
 
 
 @numba.njit(cache=True)
-def _heap_push(heap, pos, prio, size, s, p):
-    if pos[s] >= 0:
-        if p > prio[s]:
-            prio[s] = p
-            _sift_up(heap, pos, prio, pos[s])
+def _heap_push(heap, pos, key, size, s, p):
+    i = pos[s]
+    if i >= 0:
+        if p > key[i]:
+            key[i] = p
+            _sift_up(heap, pos, key, i)
         return size
-    prio[s] = p
     heap[size] = s
+    key[size] = p
     pos[s] = size
-    _sift_up(heap, pos, prio, size)
+    _sift_up(heap, pos, key, size)
     return size + 1
 
 
 @numba.njit(cache=True)
-def _heap_pop(heap, pos, prio, size):
+def _heap_pop(heap, pos, key, size):
     s = heap[0]
     pos[s] = -1
-    prio[s] = 0.0
     size -= 1
     if size > 0:
-        heap[0] = heap[size]
-        pos[heap[0]] = 0
-        _sift_down(heap, pos, prio, 0, size)
+        t = heap[size]
+        heap[0] = t
+        key[0] = key[size]
+        pos[t] = 0
+        _sift_down(heap, pos, key, 0, size)
     return s, size
 
 
 @numba.njit(cache=True)
 def _ps_run(succ, cont, rsa, value, propagated, pinned, head, nxt, sa, slot,
-            heap, pos, prio, size, gamma, threshold, budget):
+            heap, pos, key, size, gamma, threshold, budget):
     a_count = succ.shape[1]
     done = 0
     while size > 0 and done != budget:
-        s, size = _heap_pop(heap, pos, prio, size)
+        s, size = _heap_pop(heap, pos, key, size)
         if pinned[s]:
             continue
         v = _backup(succ, cont, rsa, value, s, gamma)
@@ -611,8 +660,8 @@ def _ps_run(succ, cont, rsa, value, propagated, pinned, head, nxt, sa, slot,
             while e >= 0:
                 pair = sa[e]
                 p = pair // a_count
-                c = cont[p, pair % a_count, slot[e]]
+                c = cont[p, pair - p * a_count, slot[e]]
                 if c > 0.0 and not pinned[p]:
-                    size = _heap_push(heap, pos, prio, size, p, gamma * c * drift)
+                    size = _heap_push(heap, pos, key, size, p, gamma * c * drift)
                 e = nxt[e]
     return size, done
