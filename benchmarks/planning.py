@@ -14,8 +14,10 @@ needs to guarantee a max-norm error of `--tol`; only `run()` is timed.
 The episode rates print R-MAX learning's steps/s beside the env alone's, measured back to back
 `--rate-repeats` times, and the median ratio learning / env alone (issue 12: the ratio, not
 the absolute rate, is the measure on a machine whose load moves). The env alone replays the
-learning run's own resets (seeds included) and actions, so both do the same env work: random
-actions make other episodes (longer, more pick-up failures, fewer seeded resets).
+learning run's own resets (seeds included) and actions, so both do the same env work. Random
+actions make other episodes, which the env steps at another rate (measured here: the household
+steps R-MAX's episodes about 10% faster than random ones, the Minecraft-like house about 10%
+slower).
 
 Run: python benchmarks/planning.py [--steps N] [--replan-steps N] [--repeats R]
      [--rate-repeats R] [--only solve|replan|rates]
