@@ -45,6 +45,11 @@ def test_experiment_writes_csv_summary_figure_and_report(tmp_path, capsys):
     assert (out / "figures" / "claim5-task-difference.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     report = (out / "report.md").read_text()
     assert "## Claim 5" in report and "Verdict" in report and "claim5-task-difference.png" in report
+    import hashlib
+
+    assert f"sha256 {hashlib.sha256((out / 'rewards.csv').read_bytes()).hexdigest()}" in report
+    assert "seapot commit " in report and "code fingerprint" in report
+    assert not list(out.glob(".*.tmp"))  # written through temporary files, none left behind
 
 
 def test_same_seed_gives_identical_csv(tmp_path):

@@ -116,6 +116,6 @@ def run(args: argparse.Namespace) -> int:
     total = time.perf_counter() - t_all
     report.write_csv(out / "rewards.csv", datas)
     merged = report.write_summary(out / "summary.json", summaries)
-    report.write_report(out / "report.md", merged)
+    report.write_report(out / "report.md", merged, out / "rewards.csv")
     print(f"total {total:.1f} s{where}; results in {out}/ (report.md, summary.json, rewards.csv, figures/)")
     return 0

@@ -52,7 +52,17 @@ def write_csv(path: Path, datas: list[ClaimData]) -> None:
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(CSV_COLUMNS)
     w.writerows(rows)
-    path.write_text(buf.getvalue())
+    write_atomically(path, buf.getvalue())
+
+
+def write_atomically(path: Path, text: str) -> None:
+    """Write `text` to `path` through a temporary file and a rename: an interrupted write leaves
+    the old file whole, never a file cut mid-row."""
+    import os
+
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
 
 
 def claim_summary(data: ClaimData, analysis: dict[str, Any], timing: dict[str, Any]) -> dict[str, Any]:
@@ -141,7 +151,7 @@ def write_summary(path: Path, summaries: dict[str, dict[str, Any]]) -> dict[str,
             merged = {}
     merged.update(summaries)
     merged = {k: merged[k] for k in sorted(merged, key=lambda k: merged[k].get("number", 99))}
-    path.write_text(json.dumps(merged, indent=1, sort_keys=False) + "\n")
+    write_atomically(path, json.dumps(merged, indent=1, sort_keys=False) + "\n")
     return merged
 
 
@@ -300,7 +310,7 @@ SOURCE_TEXT = {
                "knowledge; its learning time is sunk cost, as in the paper)"}
 
 
-def write_report(path: Path, summaries: dict[str, dict[str, Any]]) -> None:
+def write_report(path: Path, summaries: dict[str, dict[str, Any]], csv_path: Path | None = None) -> None:
     kinds = sorted({s.get("settings", {}).get("source", "exact") for s in summaries.values()})
     source_text = " in some claims and ".join(SOURCE_TEXT.get(k, k) for k in kinds)
     lines = ["# SEAPoT: reproduction of the paper's section 7", "",
@@ -362,7 +372,13 @@ def write_report(path: Path, summaries: dict[str, dict[str, Any]]) -> None:
                       f"{t.get('reused', 0)} reused from earlier claims or an interrupted run).", ""]
         lines += [f"![claim {s['number']}](figures/{_figure_name(s)})", ""]
     lines += _time_section(summaries)
-    path.write_text("\n".join(lines))
+    if csv_path is not None and csv_path.is_file():
+        import hashlib
+
+        digest = hashlib.sha256(csv_path.read_bytes()).hexdigest()
+        lines += [f"`{csv_path.name}` (every episode of every run above): sha256 {digest}. The same command with "
+                  "the same seed and code writes the same bytes.", ""]
+    write_atomically(path, "\n".join(lines))
 
 
 def _time_section(summaries: dict[str, dict[str, Any]]) -> list[str]:
