@@ -25,10 +25,13 @@ seed gives byte-identical results.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
 import json
 import os
+import sys
+import tempfile
 import threading
 import time
 from dataclasses import dataclass, field
@@ -38,7 +41,7 @@ from typing import Any, Callable, Iterable, Sequence
 import numpy as np
 
 from seapot.events import Event, EventBus
-from seapot.exceptions import ConfigError
+from seapot.exceptions import ConfigError, SeapotError
 
 FINAL_EPISODES = 10  # "final" measures average this many last episodes of a run (all, if fewer)
 _PACKAGES = ("seapot", "voxelhome")
@@ -126,6 +129,113 @@ def canonical(data: Any) -> str:
     return json.dumps(data, sort_keys=True, separators=(",", ":"), default=str)
 
 
+# ---- files: every one written atomically --------------------------------------------------
+
+TEMP_SUFFIX = ".tmp"  # atomic_write's temporary files: ".<name>.<random>.tmp" beside the file
+_umask_value: int | None = None
+
+
+def _umask() -> int:
+    global _umask_value
+    if _umask_value is None:
+        try:  # Linux says it without changing it
+            with open("/proc/self/status") as f:
+                _umask_value = next(int(line.split()[1], 8) for line in f if line.startswith("Umask:"))
+        except (OSError, StopIteration, ValueError, IndexError):
+            _umask_value = os.umask(0o022)
+            os.umask(_umask_value)
+    return _umask_value
+
+
+def atomic_write(path: str | os.PathLike, data: str | bytes | Callable[[str], None]) -> None:
+    """Write a whole file or leave the old one: `data` (text, bytes, or a function that writes the
+    file at the path it is given) goes to a temporary file of a unique name in the same folder,
+    which is synced and renamed over `path`. A process killed at any point leaves `path` as it
+    was or complete (and at worst a stale ".<name>.<random>.tmp" beside it), never cut; two
+    processes writing the same file never share a temporary name. Every file of a results folder
+    is written through this one function."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=TEMP_SUFFIX, dir=path.parent)
+    try:
+        os.fchmod(fd, 0o666 & ~_umask())  # as an ordinary new file (mkstemp's are private)
+        if callable(data):
+            os.close(fd)
+            fd = -1
+            data(tmp)
+            fd = os.open(tmp, os.O_RDONLY)
+        else:
+            raw = data.encode() if isinstance(data, str) else data
+            view = memoryview(raw)
+            while view:
+                view = view[os.write(fd, view):]
+        os.fsync(fd)
+        os.close(fd)
+        fd = -1
+        os.replace(tmp, path)
+    except BaseException:
+        if fd >= 0:
+            os.close(fd)
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+    try:  # the rename itself survives a crash of the machine
+        dir_fd = os.open(path.parent, os.O_RDONLY)
+        try:
+            os.fsync(dir_fd)
+        finally:
+            os.close(dir_fd)
+    except OSError:
+        pass
+
+
+def remove_temporaries(folder: str | os.PathLike) -> list[Path]:
+    """Delete the temporary files that killed writers left in `folder` (not below it); only for a
+    folder no one else is writing to (`lock_folder`)."""
+    removed = []
+    for tmp in Path(folder).glob(f"*{TEMP_SUFFIX}"):
+        try:
+            if tmp.is_file():
+                tmp.unlink()
+                removed.append(tmp)
+        except OSError:
+            pass
+    return removed
+
+
+@contextlib.contextmanager
+def lock_folder(folder: str | os.PathLike, what: str = "seapot"):
+    """Hold an exclusive lock on `folder` (flock on its `.lock`) for the `with` block.
+
+    Raises:
+        FolderBusy: another process holds it; the message names its pid.
+    """
+    import fcntl
+
+    path = Path(folder) / ".lock"
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            try:
+                holder = os.pread(fd, 64, 0).decode(errors="replace").split()[0]
+            except (OSError, IndexError):
+                holder = "?"
+            raise FolderBusy(f"{folder} is in use by another {what} (pid {holder}); wait for it to "
+                             "finish or give another folder") from None
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        yield path
+    finally:
+        os.close(fd)  # closing releases the lock (and a killed process's lock goes with it)
+
+
+class FolderBusy(SeapotError):
+    """Another process is writing the folder."""
+
+
 _scenarios: dict[tuple[str, str, str], Any] = {}
 
 
@@ -170,9 +280,7 @@ def _artifact(kind: str, parts: Any, cache_dir: str | None, build: Callable[[], 
         if path is not None:
             try:
                 path.parent.mkdir(parents=True, exist_ok=True)
-                tmp = path.with_suffix(f".{os.getpid()}.{threading.get_ident()}.tmp")
-                save(value, tmp)
-                os.replace(tmp, path)
+                atomic_write(path, lambda tmp: save(value, tmp))
             except OSError:
                 pass  # a worker without the parent's disk: the value is still right
     with _memo_lock:
@@ -443,25 +551,32 @@ def result_path(out_dir: str | os.PathLike, job: Job) -> Path:
 def load_result(out_dir: str | os.PathLike, job: Job) -> dict[str, Any] | None:
     """A finished job's stored result, or None (missing, unreadable, for other settings, or made
     by other code: its `code` is not this code's fingerprint)."""
+    return _read_result(out_dir, job)[0]
+
+
+def _read_result(out_dir: str | os.PathLike, job: Job) -> tuple[dict[str, Any] | None, str | None]:
+    """(the stored result or None, what is wrong with a stored file that is damaged or None)."""
     path = result_path(out_dir, job)
     try:
         data = json.loads(path.read_text())
-    except (OSError, ValueError):
-        return None
-    if not isinstance(data, dict) or data.get("key") != job.key or data.get("code") != code_fingerprint():
-        return None
-    if len(data.get("rewards", ())) != job.episodes:
-        return None
-    return data
+    except FileNotFoundError:
+        return None, None
+    except (OSError, ValueError) as exc:
+        return None, f"not readable JSON ({type(exc).__name__})"
+    if not isinstance(data, dict) or data.get("key") != job.key:
+        return None, "not this run's result"
+    if data.get("code") != code_fingerprint():
+        return None, None  # made by other code: run again, as always
+    if not isinstance(data.get("rewards"), list) or len(data["rewards"]) != job.episodes:
+        return None, "wrong number of episodes"
+    return data, None
 
 
 def _store(out_dir: str | os.PathLike, job: Job, result: dict[str, Any]) -> None:
     path = result_path(out_dir, job)
     path.parent.mkdir(parents=True, exist_ok=True)
     record = {"job": dataclasses.asdict(job), **result, "code": code_fingerprint()}
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(record, sort_keys=True))
-    os.replace(tmp, path)
+    atomic_write(path, json.dumps(record, sort_keys=True))
 
 
 def default_workers() -> int:
@@ -488,13 +603,18 @@ def run_jobs(jobs: Sequence[Job], out_dir: str | os.PathLike, *, workers: int | 
     cache_dir = str(out_dir / "cache")
     unique = list({job.key: job for job in jobs}.values())
     stats = JobStats(total=len(unique))
-    todo = []
+    todo, damaged = [], []
     for job in unique:
-        stored = load_result(out_dir, job)
+        stored, problem = _read_result(out_dir, job)
         if stored is None:
             todo.append(job)
+            if problem:
+                damaged.append(f"{result_path(out_dir, job).name} ({problem})")
         else:
             stats.results[job.key] = stored
+    if damaged:
+        print(f"{out_dir / 'runs'}: {len(damaged)} stored run(s) damaged, running them again: "
+              f"{', '.join(damaged[:3])}{', ...' if len(damaged) > 3 else ''}", file=sys.stderr, flush=True)
     stats.reused = len(unique) - len(todo)
     todo.sort(key=lambda j: -j.cost())  # longest first: the last job to finish is a short one
     if todo:
@@ -544,12 +664,43 @@ def _dispatch(todo: list[Job], cache_dir: str, workers: int | None, scheduler: A
 
 
 def make_pool(workers: int | None = None):
-    """A process pool for `run_jobs` (spawned workers: no state inherited from the parent)."""
+    """A process pool for `run_jobs` (spawned workers: no state inherited from the parent).
+
+    No worker outlives the process that made the pool, however that ends (kill -9 included):
+    each one watches its parent (`_watch_parent`), and once they are gone the multiprocessing
+    resource tracker, whose pipe they held, ends too. On Linux a worker is also killed at once
+    when the thread that started it ends: submit from a thread that lives as long as the pool."""
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
     return ProcessPoolExecutor(max_workers=workers or default_workers(),
-                               mp_context=multiprocessing.get_context("spawn"))
+                               mp_context=multiprocessing.get_context("spawn"),
+                               initializer=_watch_parent, initargs=(os.getpid(),))
+
+
+PARENT_POLL_SECONDS = 0.2
+
+
+def _watch_parent(parent: int) -> None:
+    """A pool worker's initializer: end this process when `parent` does."""
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+            import signal
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(1, int(signal.SIGKILL), 0, 0, 0)  # PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            pass
+    if os.getppid() != parent:  # it ended before the line above
+        os._exit(1)
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(PARENT_POLL_SECONDS)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="seapot-watch-parent", daemon=True).start()
 
 
 def _dispatch_dask(todo: list[Job], cache_dir: str, scheduler: Any):
