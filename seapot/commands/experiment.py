@@ -3,14 +3,17 @@
 Runs the claim's methods x environments x targets x runs (default 20) x episodes (default
 100) on the machine's cores, or on a Dask cluster with `--scheduler ADDRESS`; shows a
 progress bar; skips runs already in the output folder (so an interrupted experiment resumes);
-and writes rewards.csv, summary.json, figures/*.png and report.md there. Prints the time each
-claim took.
+and writes rewards.csv, summary.json, figures/*.png and report.md there, from each claim's own
+files in claims/ (so a claim run again never drops another's). Prints the time each claim took.
+It holds a lock on the output folder while it runs: a second experiment into the same folder is
+refused. A damaged file it finds is said in one line and rebuilt.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import sys
 import time
 from pathlib import Path
 
@@ -52,9 +55,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from seapot.experiments import report
-    from seapot.experiments.claims import CLAIMS, Options, collect, get_claim
-    from seapot.harness import default_workers, make_pool, run_jobs
+    from seapot.experiments.claims import CLAIMS, Options, get_claim
+    from seapot.harness import lock_folder
 
     if args.name == "all":
         names = list(CLAIMS)
@@ -81,41 +83,64 @@ def run(args: argparse.Namespace) -> int:
         CLAIMS[name].envs(opt)  # unknown environments fail before anything runs
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    with lock_folder(out, "seapot experiment"):
+        return _run_locked(args, names, opt, out)
+
+
+def _say(line: str) -> None:
+    print(f"seapot experiment: {line}", file=sys.stderr, flush=True)
+
+
+def _run_locked(args: argparse.Namespace, names: list[str], opt, out: Path) -> int:
+    from seapot.experiments import report
+    from seapot.experiments.claims import CLAIMS, collect
+    from seapot.harness import default_workers, make_pool, run_jobs
+
+    report.remove_temporaries(out)
+    report.check_combined(out, _say)
+    records = report.read_claims(out, _say)
+    earlier = report.read_summary(out / "summary.json")  # the timing of a claim whose record is damaged
+    todo = [(name, opt) for name in names]
+    for name, rec in records.items():  # claims kept with damaged rows: made again from their stored runs
+        if rec.csv is None:
+            json_path, csv_path = report.claim_paths(out, name)
+            if name in names:
+                _say(f"{csv_path}: {rec.problem}; claim {name} is made again now")
+            elif rec.options is None:
+                _say(f"{csv_path}: {rec.problem}; claim {name} (from an older seapot's files) is left out until "
+                     f"`seapot experiment {name}` runs it again")
+            else:
+                _say(f"{csv_path}: {rec.problem}; rebuilding claim {name} from its stored runs")
+                todo.append((name, rec.options))
     workers = args.workers or default_workers()
     where = f" on the Dask cluster at {args.scheduler}" if args.scheduler else f" on {workers} local process(es)"
     pool = make_pool(workers) if args.scheduler is None and workers > 1 else None
     t_all = time.perf_counter()
-    summaries, datas, timings = {}, [], []
-    earlier = report.read_summary(out / "summary.json")
     code = report.code_version()
     try:
-        for name in names:
+        for name, claim_opt in todo:
             claim = CLAIMS[name]
             t0 = time.perf_counter()
             load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
-            stats = run_jobs(claim.jobs(opt), out, workers=workers, scheduler=args.scheduler,
+            stats = run_jobs(claim.jobs(claim_opt), out, workers=workers, scheduler=args.scheduler,
                              progress=not args.no_progress, desc=f"claim {claim.number} {name}", executor=pool)
-            data = collect(claim, opt, stats.results, str(out / "cache"))
+            data = collect(claim, claim_opt, stats.results, str(out / "cache"))
             analysis = claim.analyse(data)
             report.plot_claim(data, analysis, report.figure_path(out, data))
             seconds = time.perf_counter() - t0
             timing = {"seconds": round(seconds, 1), "ran": stats.ran, "reused": stats.reused,
                       "compute_seconds": round(stats.compute_seconds, 1), "where": where.strip(), "code": code,
                       "load": None if load is None else round(load, 2)}
-            before = earlier.get(name, {}).get("timing")
-            if stats.ran == 0 and before and before.get("ran", 0) > 0:
+            before = (records[name].summary if name in records else earlier.get(name, {})).get("timing")
+            if stats.ran == 0 and isinstance(before, dict) and before.get("ran", 0) > 0:
                 timing = before  # a report rewritten from stored runs keeps the time they took
-            summaries[name] = report.claim_summary(data, analysis, timing)
-            datas.append(data)
-            timings.append(seconds)
+            records[name] = report.write_claim(out, data, report.claim_summary(data, analysis, timing), claim_opt)
             print(f"claim {claim.number} {name}: {seconds:.1f} s ({stats.ran} runs done, {stats.reused} reused) "
                   f"- {analysis['verdict']}", flush=True)
     finally:
         if pool is not None:
             pool.shutdown(wait=False, cancel_futures=True)
     total = time.perf_counter() - t_all
-    report.write_csv(out / "rewards.csv", datas)
-    merged = report.write_summary(out / "summary.json", summaries)
-    report.write_report(out / "report.md", merged, out / "rewards.csv")
+    report.write_combined(out, records)
     print(f"total {total:.1f} s{where}; results in {out}/ (report.md, summary.json, rewards.csv, figures/)")
     return 0

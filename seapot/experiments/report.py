@@ -1,27 +1,43 @@
 """What an experiment leaves in its folder: raw CSV, JSON summary, one PNG per claim, report.
 
+- `claims/<claim>.json` and `claims/<claim>.csv`: each claim's own record (its summary, the
+  options it ran with, the sha256 of its CSV) and its rows. They are what the folder keeps: a
+  claim run again replaces its own two files and no other's.
 - `rewards.csv`: one row per (claim, env, target, method, run, episode) with the episode's
-  reward, steps and success, sorted, so the same seed gives a byte-identical file.
+  reward, steps and success, sorted: every claim's CSV in claim order, so the same seed gives a
+  byte-identical file.
 - `summary.json`: per claim, its settings, measured numbers (means with 95% intervals) and
-  verdict; claims run earlier into the same folder are kept.
+  verdict: the claims whose rows rewards.csv holds, no more, no fewer.
 - `figures/<claim>.png`: the claim's figure.
 - `report.md`: each claim, its numbers, whether they support it, and the time it took.
+
+rewards.csv, summary.json and report.md are written again from `claims/` by every run. Every
+file goes through `seapot.harness.atomic_write`. A damaged file (cut, not JSON, wrong columns,
+rows that are not those its record names) is said in one line and rebuilt: a claim's CSV from its
+stored runs, the combined files from `claims/`.
 """
 
 from __future__ import annotations
 
 import csv
+import dataclasses
+import hashlib
 import io
 import json
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
+from seapot import harness
 from seapot.experiments.claims import (BASELINES, CLAIM1_METHODS, CLAIMS, CLOSURE_SIZES, DEFAULT, EXPLORERS,
-                                       NO_SUBSPACE, RMAX, SEAPOT, STATES, TARGETS, TASK_METHODS, TASKS, ClaimData)
+                                       NO_SUBSPACE, RMAX, SEAPOT, STATES, TARGETS, TASK_METHODS, TASKS, ClaimData,
+                                       Options)
 
 CSV_COLUMNS = ("claim", "env", "target", "method", "run", "episode", "reward", "steps", "success")
+CLAIMS_DIR = "claims"
+RECORD_FORMAT = "seapot-claim-record"
 
 
 def rewards_rows(data: ClaimData) -> list[tuple]:
@@ -34,35 +50,201 @@ def rewards_rows(data: ClaimData) -> list[tuple]:
     return rows
 
 
-def write_csv(path: Path, datas: list[ClaimData]) -> None:
-    """All claims' episodes, merged with rows of other claims already in the file."""
-    names = {d.claim.name for d in datas}
-    rows: list[tuple] = []
-    if path.is_file():
-        with open(path, newline="") as f:
-            reader = csv.reader(f)
-            header = next(reader, None)
-            if header == list(CSV_COLUMNS):
-                rows = [tuple(r) for r in reader if r and r[0] not in names]
-    for d in datas:
-        rows.extend(tuple(str(v) for v in r) for r in rewards_rows(d))
+def _row_key(r: tuple) -> tuple:
     order = {c: i for i, c in enumerate(CLAIMS)}
-    rows.sort(key=lambda r: (order.get(r[0], 99), r[1], r[2], r[3], int(r[4]), int(r[5])))
+    return order.get(r[0], 99), r[1], r[2], r[3], int(r[4]), int(r[5])
+
+
+def csv_text(rows: list[tuple]) -> str:
+    """The CSV of rows (any claims'), with its header, sorted by (claim, env, target, method, run,
+    episode): equal rows, equal bytes."""
+    rows = sorted((tuple(str(v) for v in r) for r in rows), key=_row_key)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(CSV_COLUMNS)
     w.writerows(rows)
-    write_atomically(path, buf.getvalue())
+    return buf.getvalue()
 
 
-def write_atomically(path: Path, text: str) -> None:
-    """Write `text` to `path` through a temporary file and a rename: an interrupted write leaves
-    the old file whole, never a file cut mid-row."""
-    import os
+def csv_problem(text: str, claim: str | None = None) -> str | None:
+    """What is wrong with a rewards CSV's text (None: nothing): cut, wrong columns, bad values."""
+    if not text:
+        return "empty"
+    if not text.endswith("\n"):
+        return "cut mid-row (no line end at the end)"
+    rows = csv.reader(io.StringIO(text))
+    try:
+        header = next(rows)
+        if tuple(header) != CSV_COLUMNS:
+            return f"wrong columns ({','.join(header)[:60]})"
+        for i, r in enumerate(rows, start=2):
+            if len(r) != len(CSV_COLUMNS):
+                return f"row {i} has {len(r)} fields, not {len(CSV_COLUMNS)}"
+            if r[0] not in CLAIMS or (claim is not None and r[0] != claim):
+                return f"row {i} is of claim {r[0]!r}"
+            int(r[4]), int(r[5]), float(r[6]), int(r[7]), int(r[8])
+    except (csv.Error, ValueError) as exc:
+        return f"unreadable ({exc})"
+    return None
 
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+
+def _csv_body(text: str) -> str:
+    return text.split("\n", 1)[1]
+
+
+@dataclass
+class ClaimRecord:
+    """A claim as its folder keeps it: its summary, the options it ran with, its CSV's text."""
+
+    name: str
+    summary: dict[str, Any]
+    options: Options | None  # None: imported from an older folder's files (cannot be rebuilt)
+    csv: str | None = None  # None: missing or damaged (rebuild it)
+    problem: str | None = None  # what is wrong with its CSV
+
+
+def claim_paths(out: Path, name: str) -> tuple[Path, Path]:
+    return out / CLAIMS_DIR / f"{name}.json", out / CLAIMS_DIR / f"{name}.csv"
+
+
+def write_claim(out: Path, data: ClaimData, summary: dict[str, Any], options: Options) -> ClaimRecord:
+    """Keep one claim: its record first (with its CSV's sha256), then its CSV. Killed between the
+    two, the record names rows the CSV does not hold, and the next run rebuilds them."""
+    return _write_record(out, data.claim.name, summary, options, csv_text(rewards_rows(data)))
+
+
+def _write_record(out: Path, name: str, summary: dict[str, Any], options: Options | None,
+                  text: str) -> ClaimRecord:
+    json_path, csv_path = claim_paths(out, name)
+    json_path.parent.mkdir(parents=True, exist_ok=True)
+    record = {"format": RECORD_FORMAT, "claim": name,
+              "options": None if options is None else _plain_options(options),
+              "csv_sha256": hashlib.sha256(text.encode()).hexdigest(), "summary": summary}
+    harness.atomic_write(json_path, json.dumps(record, indent=1) + "\n")
+    harness.atomic_write(csv_path, text)
+    return ClaimRecord(name, summary, options, text)
+
+
+def _plain_options(o: Options) -> dict[str, Any]:
+    d = dataclasses.asdict(o)
+    d["envs"] = None if o.envs is None else list(o.envs)
+    return d
+
+
+def _options(d: Any) -> Options | None:
+    if d is None:
+        return None
+    d = dict(d)
+    if d.get("envs") is not None:
+        d["envs"] = tuple(d["envs"])
+    return Options(**d)
+
+
+def read_claims(out: Path, say: Callable[[str], None] = print) -> dict[str, ClaimRecord]:
+    """The claims a results folder keeps, by name, in claim order. A claim whose CSV is missing or
+    damaged comes with `csv=None` and the problem (rebuild it from its stored runs); a damaged
+    record is left out, and each damaged file is said in one line. A folder of an older seapot
+    (rewards.csv and summary.json, no claims/) is read from those two and kept as claims/."""
+    folder = out / CLAIMS_DIR
+    if not folder.is_dir():
+        return _import_older(out, say)
+    records: dict[str, ClaimRecord] = {}
+    for name in CLAIMS:
+        json_path, csv_path = claim_paths(out, name)
+        if not json_path.exists():
+            if csv_path.exists():
+                say(f"{csv_path}: rows without their record (a run killed before it wrote it?); left out")
+            continue
+        try:
+            rec = json.loads(json_path.read_text())
+            if not (isinstance(rec, dict) and rec.get("format") == RECORD_FORMAT and rec.get("claim") == name
+                    and isinstance(rec.get("summary"), dict) and isinstance(rec.get("csv_sha256"), str)):
+                raise ValueError("not a claim record")
+            options = _options(rec.get("options"))
+        except (OSError, ValueError, TypeError) as exc:
+            say(f"{json_path}: damaged ({type(exc).__name__}: {str(exc)[:80]}); claim {name} is left out of "
+                f"rewards.csv and summary.json until `seapot experiment {name}` runs it again (its stored runs "
+                f"are reused)")
+            continue
+        try:
+            text = csv_path.read_text()
+        except FileNotFoundError:
+            text, problem = None, "missing"
+        except (OSError, ValueError) as exc:
+            text, problem = None, f"unreadable ({type(exc).__name__})"
+        else:
+            problem = csv_problem(text, name)
+            if problem is None and hashlib.sha256(text.encode()).hexdigest() != rec["csv_sha256"]:
+                problem = "not the rows its record names"
+            if problem is not None:
+                text = None
+        records[name] = ClaimRecord(name, rec["summary"], options, text, problem)
+    return records
+
+
+def _import_older(out: Path, say: Callable[[str], None]) -> dict[str, ClaimRecord]:
+    summary_path, csv_path = out / "summary.json", out / "rewards.csv"
+    summaries = read_summary(summary_path)
+    if not summaries:
+        return {}
+    try:
+        text = csv_path.read_text()
+    except (OSError, ValueError):
+        text = ""
+    problem = csv_problem(text)
+    by_claim: dict[str, list[list[str]]] = {}
+    if problem is None:
+        for r in list(csv.reader(io.StringIO(text)))[1:]:
+            by_claim.setdefault(r[0], []).append(r)
+    else:
+        say(f"{csv_path}: damaged ({problem}); the claims of the older summary.json have no rows to keep")
+    records = {}
+    for name in CLAIMS:
+        if name not in summaries:
+            continue
+        if not by_claim.get(name) or not isinstance(summaries[name], dict):
+            say(f"{summary_path}: claim {name} has no rows in rewards.csv; left out (run it again)")
+            continue
+        records[name] = _write_record(out, name, summaries[name], None, csv_text(by_claim[name]))
+    return records
+
+
+def check_combined(out: Path, say: Callable[[str], None] = print) -> None:
+    """Say in one line each if rewards.csv or summary.json is damaged (they are written again
+    from claims/ at the end of the run)."""
+    csv_path, summary_path = out / "rewards.csv", out / "summary.json"
+    if csv_path.exists():
+        try:
+            problem = csv_problem(csv_path.read_text())
+        except (OSError, ValueError) as exc:
+            problem = f"unreadable ({type(exc).__name__})"
+        if problem:
+            say(f"{csv_path}: damaged ({problem}); written again from {out / CLAIMS_DIR}/")
+    if summary_path.exists():
+        try:
+            ok = isinstance(json.loads(summary_path.read_text()), dict)
+        except (OSError, ValueError):
+            ok = False
+        if not ok:
+            say(f"{summary_path}: damaged (not a JSON object); written again from {out / CLAIMS_DIR}/")
+
+
+def write_combined(out: Path, records: dict[str, ClaimRecord]) -> dict[str, dict[str, Any]]:
+    """rewards.csv, summary.json and report.md of the claims whose rows are kept (in claim order);
+    returns the summaries."""
+    kept = [records[n] for n in CLAIMS if n in records and records[n].csv is not None]
+    text = "".join([",".join(CSV_COLUMNS) + "\n"] + [_csv_body(r.csv) for r in kept])
+    harness.atomic_write(out / "rewards.csv", text)
+    summaries = {r.name: r.summary for r in kept}
+    harness.atomic_write(out / "summary.json", json.dumps(summaries, indent=1, sort_keys=False) + "\n")
+    write_report(out / "report.md", summaries, out / "rewards.csv")
+    return summaries
+
+
+def remove_temporaries(out: Path) -> None:
+    """Delete what killed writers left in a results folder (it must be locked)."""
+    for folder in (out, out / CLAIMS_DIR, out / "figures", out / "runs", out / "cache"):
+        harness.remove_temporaries(folder)
 
 
 def claim_summary(data: ClaimData, analysis: dict[str, Any], timing: dict[str, Any]) -> dict[str, Any]:
@@ -140,19 +322,6 @@ def read_summary(path: Path) -> dict[str, Any]:
     except (OSError, ValueError):
         return {}
     return data if isinstance(data, dict) else {}
-
-
-def write_summary(path: Path, summaries: dict[str, dict[str, Any]]) -> dict[str, dict[str, Any]]:
-    merged: dict[str, Any] = {}
-    if path.is_file():
-        try:
-            merged = json.loads(path.read_text())
-        except ValueError:
-            merged = {}
-    merged.update(summaries)
-    merged = {k: merged[k] for k in sorted(merged, key=lambda k: merged[k].get("number", 99))}
-    write_atomically(path, json.dumps(merged, indent=1, sort_keys=False) + "\n")
-    return merged
 
 
 def _plain(x: Any) -> Any:
@@ -279,7 +448,7 @@ def plot_claim(data: ClaimData, analysis: dict[str, Any], path: Path) -> None:
         fig.suptitle(f"Claim 5: task difference ({env})")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    harness.atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
     plt.close(fig)
 
 
@@ -373,12 +542,10 @@ def write_report(path: Path, summaries: dict[str, dict[str, Any]], csv_path: Pat
         lines += [f"![claim {s['number']}](figures/{_figure_name(s)})", ""]
     lines += _time_section(summaries)
     if csv_path is not None and csv_path.is_file():
-        import hashlib
-
         digest = hashlib.sha256(csv_path.read_bytes()).hexdigest()
         lines += [f"`{csv_path.name}` (every episode of every run above): sha256 {digest}. The same command with "
                   "the same seed and code writes the same bytes.", ""]
-    write_atomically(path, "\n".join(lines))
+    harness.atomic_write(path, "\n".join(lines))
 
 
 def _time_section(summaries: dict[str, dict[str, Any]]) -> list[str]:
