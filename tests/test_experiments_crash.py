@@ -234,11 +234,17 @@ def test_rerunning_one_claim_never_drops_another_s_rows(ref, tmp_path, damage):
     assert_same(out, ref["both"])
 
 
+def cut_mid_row(b: bytes) -> bytes:
+    """The file cut inside its last row's fourth field (as a write killed part-way leaves it)."""
+    start = b.rstrip(b"\n").rfind(b"\n") + 1
+    return b[: start + len(b",".join(b[start:].split(b",")[:4])) - 2]
+
+
 DAMAGES = {
-    "rewards.csv cut mid-row": ("rewards.csv", lambda b: b[: len(b) - 7], "cut mid-row"),
+    "rewards.csv cut mid-row": ("rewards.csv", cut_mid_row, "cut mid-row"),
     "rewards.csv wrong columns": ("rewards.csv", lambda b: b.replace(b"reward,steps", b"reward", 1), "columns"),
     "summary.json not JSON": ("summary.json", lambda b: b[: len(b) // 2], "summary.json: damaged"),
-    "claim CSV cut mid-row": (f"claims/{ONE}.csv", lambda b: b[: len(b) - 7], "rebuilding claim"),
+    "claim CSV cut mid-row": (f"claims/{ONE}.csv", cut_mid_row, "rebuilding claim"),
     "claim CSV other rows": (f"claims/{ONE}.csv", lambda b: b.replace(b",0,0,", b",0,0,1", 1), "rebuilding claim"),
     "claim CSV missing": (f"claims/{ONE}.csv", None, "missing"),
 }
