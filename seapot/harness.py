@@ -190,11 +190,11 @@ def atomic_write(path: str | os.PathLike, data: str | bytes | Callable[[str], No
         pass
 
 
-def remove_temporaries(folder: str | os.PathLike) -> list[Path]:
-    """Delete the temporary files that killed writers left in `folder` (not below it); only for a
-    folder no one else is writing to (`lock_folder`)."""
+def remove_temporaries(folder: str | os.PathLike, pattern: str = f".*{TEMP_SUFFIX}") -> list[Path]:
+    """Delete the temporary files that killed writers left in `folder` (not below it): those of
+    `atomic_write` by default; only for a folder no one else is writing to (`lock_folder`)."""
     removed = []
-    for tmp in Path(folder).glob(f"*{TEMP_SUFFIX}"):
+    for tmp in Path(folder).glob(pattern):
         try:
             if tmp.is_file():
                 tmp.unlink()

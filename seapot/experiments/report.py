@@ -186,6 +186,8 @@ def _import_older(out: Path, say: Callable[[str], None]) -> dict[str, ClaimRecor
     summary_path, csv_path = out / "summary.json", out / "rewards.csv"
     summaries = read_summary(summary_path)
     if not summaries:
+        if summary_path.exists():
+            say(f"{summary_path}: damaged (not a JSON object of claims); no claims of it are kept")
         return {}
     try:
         text = csv_path.read_text()
@@ -211,8 +213,10 @@ def _import_older(out: Path, say: Callable[[str], None]) -> dict[str, ClaimRecor
 
 def check_combined(out: Path, say: Callable[[str], None] = print) -> None:
     """Say in one line each if rewards.csv or summary.json is damaged (they are written again
-    from claims/ at the end of the run)."""
+    from claims/ at the end of the run; a folder without claims/ says it as `read_claims` reads it)."""
     csv_path, summary_path = out / "rewards.csv", out / "summary.json"
+    if not (out / CLAIMS_DIR).is_dir():
+        return
     if csv_path.exists():
         try:
             problem = csv_problem(csv_path.read_text())
@@ -243,8 +247,10 @@ def write_combined(out: Path, records: dict[str, ClaimRecord]) -> dict[str, dict
 
 def remove_temporaries(out: Path) -> None:
     """Delete what killed writers left in a results folder (it must be locked)."""
-    for folder in (out, out / CLAIMS_DIR, out / "figures", out / "runs", out / "cache"):
+    for folder in (out, out / CLAIMS_DIR, out / "figures"):
         harness.remove_temporaries(folder)
+    for folder in (out / "runs", out / "cache"):  # also what older seapots left there (<key>.tmp)
+        harness.remove_temporaries(folder, f"*{harness.TEMP_SUFFIX}")
 
 
 def claim_summary(data: ClaimData, analysis: dict[str, Any], timing: dict[str, Any]) -> dict[str, Any]:
