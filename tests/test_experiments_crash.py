@@ -349,7 +349,9 @@ def test_a_second_experiment_into_a_locked_folder_is_refused(tmp_path, capsys):
     assert not (out / "runs").exists()  # refused before anything ran
 
 
-def test_two_experiments_started_together_one_runs_one_is_refused(tmp_path):
+def test_two_experiments_started_together_one_runs_one_is_refused(tmp_path, capsys):
+    """Audit: two experiments into one --out. The second (here in this process, started while the
+    first holds the folder) is refused in one line with exit code 2; the first finishes whole."""
     out = tmp_path / "out"
     first = subprocess.Popen([sys.executable, "-m", "seapot.cli", "experiment", ONE, "--out", str(out), *SMALL],
                              env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -365,17 +367,21 @@ def test_two_experiments_started_together_one_runs_one_is_refused(tmp_path):
                         break
             elif (out / "runs").exists():
                 break  # a first experiment that takes no lock
-            time.sleep(0.05)
-        second = subprocess.run([sys.executable, "-m", "seapot.cli", "experiment", ONE, "--out", str(out), *SMALL],
-                                env=_env(), capture_output=True, text=True, timeout=300)
+            time.sleep(0.02)
+        assert first.poll() is None, "the first experiment ended before the second started"
+        capsys.readouterr()
+        second = experiment(ONE, out)
+        err = capsys.readouterr().err
         assert first.wait(timeout=300) == 0, first.stderr.read()
     finally:
         if first.poll() is None:
             first.kill()
             first.wait()
-    assert second.returncode == 2, second.stderr
-    assert second.stderr.startswith("seapot experiment: error: ") and len(second.stderr.strip().splitlines()) == 1
+    assert second == 2, err
+    assert err.startswith("seapot experiment: error: ") and len(err.strip().splitlines()) == 1, err
+    assert f"in use by another seapot experiment (pid {first.pid})" in err
     assert_consistent(out)
+    assert _claims_in_csv(out / "rewards.csv") == {ONE}
 
 
 # ---- a killed parent's pool ----------------------------------------------------------------
