@@ -50,6 +50,8 @@ def test_experiment_writes_csv_summary_figure_and_report(tmp_path, capsys):
     assert f"sha256 {hashlib.sha256((out / 'rewards.csv').read_bytes()).hexdigest()}" in report
     assert "seapot commit " in report and "code fingerprint" in report
     assert not list(out.glob(".*.tmp"))  # written through temporary files, none left behind
+    claim_rows = (out / "claims" / "task-difference.csv").read_text()  # the claim's own rows, kept apart
+    assert claim_rows == (out / "rewards.csv").read_text()
 
 
 def test_same_seed_gives_identical_csv(tmp_path):
