@@ -2,7 +2,8 @@
 
 Each command module defines `NAME`, `HELP`, `add_arguments(parser)` and `run(args) -> int`;
 they are discovered here so that adding a command never touches this file. Errors a user
-can cause (bad files, names, options) print as one or two lines, without a traceback.
+can cause (bad files, names, options) print as one line of bounded length, control characters
+escaped (`seapot.scenario.limits.one_line`), without a traceback, and exit with status 2.
 """
 
 from __future__ import annotations
@@ -38,7 +39,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args._run(args) or 0)
     except (SeapotError, VoxelHomeError) as exc:
-        print(f"seapot {args.command}: error: {exc}", file=sys.stderr)
+        from seapot.scenario.limits import one_line
+
+        print(one_line(f"seapot {args.command}: error: {exc}"), file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"seapot {args.command}: interrupted", file=sys.stderr)

@@ -136,7 +136,8 @@ def test_pick_and_place_task(tmp_path):
 def test_toml_syntax_error_names_line_and_column(tmp_path):
     e = _error(BASE + "[agent]\nn 3\n", tmp_path)
     assert "s.toml, line 9, column 3: TOML syntax error: Expected '='" in str(e)
-    assert str(e).splitlines()[1].strip() == "n 3"  # the offending line, quoted
+    assert str(e).endswith("(the line reads: n 3)")  # the offending line, quoted, on the same line
+    assert "\n" not in str(e)
 
 
 def test_unknown_table_names_the_closest_and_the_allowed(tmp_path):

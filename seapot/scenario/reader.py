@@ -13,31 +13,25 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
+from seapot.scenario.limits import SCENARIO_MAX_BYTES, NotRegularFile, read_regular
 from seapot.scenario.schema import ScenarioError, got
 
 _POSITION = re.compile(r"\s*\(at line (\d+), column (\d+)\)\s*$")
 _END = re.compile(r"\s*\(at end of document\)\s*$")
 _SEGMENT = re.compile(r"^([A-Za-z0-9_-]+)((?:\[\d+\])*)$")
-MAX_BYTES = 1_000_000  # a scenario is written by hand; anything larger is not one
+MAX_BYTES = SCENARIO_MAX_BYTES  # a scenario is written by hand; anything larger is not one
 
 
 def read_text(path: str | Path) -> str:
-    """The file's text.
+    """The file's text: a regular file of at most MAX_BYTES, its size checked before reading.
 
     Raises:
-        ScenarioError: missing, a directory, too large, or not UTF-8.
+        ScenarioError: missing, a directory, a FIFO or device, too large, or not UTF-8.
     """
-    p = Path(path)
-    if not p.exists():
-        raise ScenarioError(str(path), "", "no such file")
-    if p.is_dir():
-        raise ScenarioError(str(path), "", "is a directory; give a scenario file (.toml)")
     try:
-        data = p.read_bytes()
-    except OSError as exc:
-        raise ScenarioError(str(path), "", f"cannot be read ({exc.strerror})") from None
-    if len(data) > MAX_BYTES:
-        raise ScenarioError(str(path), "", f"is {len(data):,} bytes; scenario files are at most {MAX_BYTES:,}")
+        data = read_regular(path, MAX_BYTES, "scenario file (.toml)")
+    except NotRegularFile as exc:
+        raise ScenarioError(str(path), "", exc.problem) from None
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as exc:
@@ -60,7 +54,7 @@ def parse_toml(text: str, path: str) -> dict[str, Any]:
             problem = message[: m.start()]
             lines = text.splitlines()
             quoted = lines[line - 1].strip() if 0 < line <= len(lines) else ""
-            snippet = f"\n    {quoted[:100]}" if quoted else ""
+            snippet = f" (the line reads: {quoted[:100]})" if quoted else ""
             raise ScenarioError(f"{path}, line {line}, column {col}", "",
                                 f"TOML syntax error: {problem}{snippet}") from None
         problem = _END.sub("", message)
