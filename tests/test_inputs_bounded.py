@@ -101,3 +101,82 @@ def test_read_regular_reads_at_most_limit_plus_one_bytes(tmp_path, monkeypatch):
     with pytest.raises(limits.NotRegularFile, match="at most 9"):
         limits.read_regular(path, 9)  # refused by fstat: nothing read
     assert got == []
+
+
+# -- Malmo missions: regular files within 2 MB, no DTD, numbers bounded by their length -----------
+
+def _mission(draw: str = '<DrawBlock x="0" y="3" z="1" type="planks"/>', placement: str = 'x="0.5" y="4" z="0.5"',
+             prolog: str = "") -> str:
+    return f"""<?xml version="1.0" encoding="UTF-8" ?>{prolog}
+<Mission xmlns="http://ProjectMalmo.microsoft.com">
+  <ServerSection><ServerHandlers><FlatWorldGenerator/>
+    <DrawingDecorator>{draw}</DrawingDecorator>
+  </ServerHandlers></ServerSection>
+  <AgentSection mode="Survival"><Name>A</Name>
+    <AgentStart><Placement {placement}/></AgentStart>
+    <AgentHandlers><DiscreteMovementCommands/></AgentHandlers>
+  </AgentSection>
+</Mission>
+"""
+
+
+def _malmo_error(path) -> str:
+    from voxelhome.errors import MalmoError
+    from voxelhome.malmo import load_mission
+
+    with pytest.raises(MalmoError) as info:
+        load_mission(path)
+    message = str(info.value)
+    assert "\n" not in message and len(message) <= 600
+    return message
+
+
+def test_malmo_a_coordinate_of_100000_digits_is_refused_by_its_length(tmp_path):
+    xml = tmp_path / "digits.xml"
+    xml.write_text(_mission(f'<DrawBlock x="{"7" * 100_000}" y="3" z="1" type="planks"/>'))
+    message = _malmo_error(xml)  # was: ValueError (Python's int digit limit) and a traceback
+    assert "100,000 characters" in message and "at most 12" in message and len(message) < 300
+
+
+def test_malmo_a_long_decimal_is_refused_by_its_length(tmp_path):
+    xml = tmp_path / "decimal.xml"
+    xml.write_text(_mission(placement=f'x="0.{"5" * 5000}" y="4" z="0.5"'))
+    assert "5,002 characters" in _malmo_error(xml)
+
+
+def test_malmo_an_attlist_default_cannot_turn_the_floor_into_lava(tmp_path):
+    attack = '\n<!DOCTYPE Mission [<!ATTLIST DrawCuboid type CDATA "lava">]>'
+    xml = tmp_path / "attlist.xml"
+    xml.write_text(_mission('<DrawBlock x="0" y="3" z="1" type="planks"/>'
+                            '<DrawCuboid x1="-3" y1="3" z1="-3" x2="3" y2="3" z2="3"/>', prolog=attack))
+    assert "document type declaration" in _malmo_error(xml)  # was: imported, with a lava floor
+
+
+def test_malmo_an_internal_entity_is_refused(tmp_path):
+    xml = tmp_path / "entity.xml"
+    xml.write_text(_mission('<DrawBlock x="0" y="3" z="1" type="&t;"/>',
+                            prolog='\n<!DOCTYPE Mission [<!ENTITY t "planks">]>'))
+    assert "document type declaration" in _malmo_error(xml)
+
+
+def test_malmo_a_fifo_or_device_is_refused_at_once(tmp_path):
+    fifo = tmp_path / "pipe.xml"
+    os.mkfifo(fifo)
+    assert "FIFO" in _malmo_error(fifo)
+    assert "device" in _malmo_error("/dev/zero")
+    assert "directory" in _malmo_error(tmp_path)
+
+
+def test_malmo_a_large_mission_is_refused_by_its_size(tmp_path):
+    from voxelhome.malmo import MAX_MISSION_BYTES
+
+    xml = tmp_path / "padded.xml"
+    text = _mission()
+    xml.write_text(text.replace("</Mission>", " " * MAX_MISSION_BYTES + "</Mission>"))
+    assert f"at most {MAX_MISSION_BYTES:,}" in _malmo_error(xml)  # was: read and imported
+
+
+def test_scenario_with_a_malmo_fifo_names_it_and_does_not_hang(tmp_path):
+    os.mkfifo(tmp_path / "m.xml")
+    (tmp_path / "s.toml").write_text('[world]\nmalmo = "m.xml"\n[task]\ngoal = "start"\n')
+    one_error_line(cli("validate", str(tmp_path / "s.toml"), timeout=20, memory=None), "world.malmo", "FIFO")

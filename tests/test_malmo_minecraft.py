@@ -292,9 +292,9 @@ ROBUSTNESS = {
     "inf_y": (_mission("", placement='x="0.5" y="inf" z="0.5"'), "y='inf' is not a number"),
     "nan_yaw": (_mission("", placement='x="0.5" y="4" z="0.5" yaw="NaN"'), "yaw='NaN' is not a number"),
     "exponent": (_mission("", placement='x="1e3" y="4" z="0.5"'), "x='1e3' is not a number"),
-    "huge_decimal": (_mission("", placement=f'x="1{"0" * 400}" y="4" z="0.5"'), "outside Minecraft's world"),
+    "huge_decimal": (_mission("", placement=f'x="1{"0" * 400}" y="4" z="0.5"'), "has 401 characters"),
     "int64_wrap": (_mission(f'<DrawCuboid x1="{-2**62}" y1="3" z1="0" x2="{2**62}" y2="3" z2="0" type="stone"/>'),
-                   "is outside Minecraft's world"),
+                   "has 20 characters; an integer here has at most 12"),
     "1e300_int": (_mission('<DrawBlock x="1e300" y="3" z="0" type="stone"/>'), "x='1e300' is not an integer"),
     "huge_reward": (_mission('<DrawBlock x="0" y="3" z="1" type="planks"/>',
                              handlers=f'<RewardForSendingCommand reward="-1{"0" * 20}"/>'), "is too large"),
@@ -303,10 +303,10 @@ ROBUSTNESS = {
     "billion_laughs": ('<?xml version="1.0"?><!DOCTYPE lolz [<!ENTITY lol "lol">'
                        + "".join(f'<!ENTITY lol{i} "{("&lol" + str(i - 1) + ";") * 10 if i > 1 else "&lol;" * 10}">'
                                  for i in range(1, 10))
-                       + ']><Mission xmlns="http://ProjectMalmo.microsoft.com">&lol9;</Mission>', "not a readable XML"),
+                       + ']><Mission xmlns="http://ProjectMalmo.microsoft.com">&lol9;</Mission>', "document type declaration"),
     "xxe": (('<?xml version="1.0"?><!DOCTYPE m [<!ENTITY xxe SYSTEM "file:///etc/passwd">]>'
              '<Mission xmlns="http://ProjectMalmo.microsoft.com"><About><Summary>&xxe;</Summary></About></Mission>'),
-            "not a readable XML"),
+            "document type declaration"),
 }
 
 

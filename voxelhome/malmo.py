@@ -19,14 +19,23 @@ RewardForSendingCommand) become the terminal cells of `Mission.task()`, the task
 `goal = "mission"`. Everything the importer cannot represent gives one `MalmoImportWarning` per
 kind, also kept in `Mission.warnings`; a file that cannot be imported raises one `MalmoError`
 line naming it (with the notes collected before the problem). docs/malmo.md has the full list.
+
+Input bounds (docs/security-inputs.md): only a regular file of at most MAX_MISSION_BYTES is
+read, its size checked by `fstat` before a byte is read (a FIFO or device is refused at once);
+a document type declaration (DTD: entities, attribute defaults) is refused outright, as are
+more than MAX_ELEMENTS elements; a number attribute is refused by its length before `int()` or
+`float()` sees it.
 """
 
 from __future__ import annotations
 
 import math
+import os
 import re
+import stat
 import warnings
 import xml.etree.ElementTree as ET
+import xml.parsers.expat as expat
 from collections import Counter, deque
 from dataclasses import dataclass
 from pathlib import Path
@@ -90,6 +99,10 @@ MAX_MAZE_CELLS = 10_000  # cells of a MazeDecorator the importer generates
 MARKER_MAX_CELLS = 3  # a block type drawn on at most this many cells marks a place: a landmark
 _HEADING_OF_YAW = (2, 3, 0, 1)  # yaw 0, 90, 180, 270 -> south, west, north, east
 _MAX_REWARD = 1e15  # a reward's magnitude (xs:decimal has no bound; float sums must stay exact enough)
+MAX_MISSION_BYTES = 2_000_000  # Malmo's sample missions are at most 25 kB
+MAX_ELEMENTS = 20_000  # XML elements of a mission (the samples have at most 433)
+MAX_INT_CHARS = 12  # an xs:int attribute (Minecraft's world is 9 digits wide) is refused beyond this
+MAX_DECIMAL_CHARS = 24  # an xs:decimal attribute, sign, point and fraction included
 _XS_INT = re.compile(r"\s*[+-]?[0-9]+\s*")
 _XS_DECIMAL = re.compile(r"\s*[+-]?([0-9]+(\.[0-9]*)?|\.[0-9]+)\s*")
 
@@ -245,15 +258,91 @@ def _find(el: ET.Element | None, *names: str) -> ET.Element | None:
 
 def _read_root(path: str | Path) -> tuple[Path, ET.Element]:
     path = Path(path)
-    if not path.is_file():
-        raise MalmoError(f"{path}: no such Malmo mission file")
+    data = _read_bounded(path)
+    _refuse_dtd(path, data)
     try:
-        root = ET.parse(path).getroot()
-    except ET.ParseError as exc:  # expat refuses entity expansion bombs and external entities too
+        root = ET.fromstring(data)
+    except ET.ParseError as exc:
         raise MalmoError(f"{path}: not a readable XML file ({exc})") from None
     if _local(root.tag) != "Mission":
         raise MalmoError(f"{path}: the root element is <{_local(root.tag)}>, not a Malmo <Mission>")
     return path, root
+
+
+def _read_bounded(path: Path) -> bytes:
+    """The bytes of a regular file of at most MAX_MISSION_BYTES, its size checked before reading.
+
+    Opened without blocking, so a FIFO is refused at once, as are devices and directories
+    (by `fstat` on the open descriptor); at most MAX_MISSION_BYTES + 1 bytes are read."""
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0) | getattr(os, "O_CLOEXEC", 0)
+    try:
+        fd = os.open(path, flags)
+    except FileNotFoundError:
+        raise MalmoError(f"{path}: no such Malmo mission file") from None
+    except (OSError, ValueError) as exc:
+        raise MalmoError(f"{path}: cannot open the Malmo mission file ({getattr(exc, 'strerror', None) or exc})") from None
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            kind = ("a directory" if stat.S_ISDIR(st.st_mode) else "a FIFO (named pipe)" if stat.S_ISFIFO(st.st_mode)
+                    else "a device" if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode) else "a special file")
+            raise MalmoError(f"{path}: is {kind}, not a regular file; a Malmo mission is an XML file")
+        if st.st_size > MAX_MISSION_BYTES:
+            raise MalmoError(f"{path}: is {st.st_size:,} bytes; Malmo mission files are at most {MAX_MISSION_BYTES:,}")
+        os.set_blocking(fd, True)
+        chunks, total = [], 0
+        while total <= MAX_MISSION_BYTES:
+            chunk = os.read(fd, MAX_MISSION_BYTES + 1 - total)
+            if not chunk:
+                break
+            chunks.append(chunk)
+            total += len(chunk)
+    except OSError as exc:
+        raise MalmoError(f"{path}: cannot read the Malmo mission file ({exc.strerror or exc})") from None
+    finally:
+        os.close(fd)
+    if total > MAX_MISSION_BYTES:
+        raise MalmoError(f"{path}: grew past {MAX_MISSION_BYTES:,} bytes while read; Malmo mission files are at most "
+                         f"{MAX_MISSION_BYTES:,}")
+    return b"".join(chunks)
+
+
+class _Refused(Exception):
+    pass
+
+
+def _refuse_dtd(path: Path, data: bytes) -> None:
+    """Refuse a document type declaration (so any DTD: entities, ATTLIST defaults) and more than
+    MAX_ELEMENTS elements, in one pass of expat before the tree is built.
+
+    A DTD can change what the file says without it being visible where it is used: an ATTLIST
+    default turns every DrawCuboid without a type into lava, an entity expands to anything.
+    Malmo's own missions have none (they are validated against Mission.xsd, not a DTD)."""
+    parser = expat.ParserCreate()
+    count = [0]
+
+    def doctype(name, *_):
+        raise _Refused(f"has a document type declaration (<!DOCTYPE {str(name)[:40]} ...>); Malmo missions need none "
+                       "and the importer refuses DTDs, entities and attribute defaults")
+
+    def entity(name, *_):
+        raise _Refused(f"declares an entity ({str(name)[:40]!r}); the importer refuses DTDs and entities")
+
+    def element(*_):
+        count[0] += 1
+        if count[0] > MAX_ELEMENTS:
+            raise _Refused(f"has more than {MAX_ELEMENTS:,} XML elements; the importer reads at most that many")
+
+    parser.StartDoctypeDeclHandler = doctype
+    parser.EntityDeclHandler = entity
+    parser.UnparsedEntityDeclHandler = entity
+    parser.StartElementHandler = element
+    try:
+        parser.Parse(data, True)
+    except _Refused as exc:
+        raise MalmoError(f"{path}: {exc}") from None
+    except expat.ExpatError as exc:
+        raise MalmoError(f"{path}: not a readable XML file ({exc})") from None
 
 
 def _no_drawing_message(path: Path, root: ET.Element) -> str:
@@ -280,6 +369,9 @@ def _number(el: ET.Element | dict, name: str, where: str, default: float | None 
         if default is None:
             raise MalmoError(f"{where} has no {name!r} attribute")
         return default
+    if len(raw.strip()) > MAX_DECIMAL_CHARS:
+        raise MalmoError(f"{where}: {name}={raw.strip()[:16]!r}... has {len(raw.strip()):,} characters; a number "
+                         f"here has at most {MAX_DECIMAL_CHARS} (and lies inside Minecraft's world)")
     if not _XS_DECIMAL.fullmatch(raw):
         raise MalmoError(f"{where}: {name}={raw!r} is not a number (xs:decimal: digits and a point)")
     value = float(raw)
@@ -297,6 +389,9 @@ def _int(el: ET.Element, name: str, where: str, default: int | None = None) -> i
         if default is None:
             raise MalmoError(f"{where} has no {name!r} attribute")
         return default
+    if len(raw.strip()) > MAX_INT_CHARS:
+        raise MalmoError(f"{where}: {name}={raw.strip()[:16]!r}... has {len(raw.strip()):,} characters; an integer "
+                         f"here has at most {MAX_INT_CHARS} (and lies inside Minecraft's world)")
     if not _XS_INT.fullmatch(raw):
         raise MalmoError(f"{where}: {name}={raw!r} is not an integer (xs:int: digits only)")
     value = int(raw)

@@ -215,8 +215,8 @@ class _Loader:
 
         rel = sec.string("malmo")
         full = (self.base_dir / rel) if not Path(rel).is_absolute() else Path(rel)
-        try:
-            found = full.is_file()
+        try:  # a FIFO, device or directory is refused by load_mission, which names what it is
+            found = os.path.lexists(full)
         except (OSError, ValueError):  # a name the file system cannot hold
             found = False
         if not found:
