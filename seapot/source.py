@@ -8,13 +8,18 @@ also keeps its mean reward and whether it ended the episode, so a target-task mo
 as the source model and notice a transition that now ends or pays differently.
 `SourceKnowledge` holds these as flat arrays and saves them to a single `.npz` file with a
 format name and version, so a file that is not one fails with a message instead of a shape
-error deep inside an agent.
+error deep inside an agent. Loading bounds the file before it is read: a regular file only,
+each member's declared size and .npy header (dtype, shape) checked before it is decompressed,
+then its values (finite, indices in range) and, given the env's sizes, its shape
+(docs/security-inputs.md).
 """
 
 from __future__ import annotations
 
 import json
+import math
 import os
+import stat
 import zipfile
 from dataclasses import dataclass, field
 from typing import Any, Callable
@@ -210,33 +215,50 @@ class SourceKnowledge:
             np.savez_compressed(f, header=np.array(json.dumps(header, sort_keys=True)), **arrays)
 
     @classmethod
-    def load(cls, path: str | os.PathLike) -> SourceKnowledge:
-        """Read a file written by `save`.
+    def load(cls, path: str | os.PathLike, *, n_states: int | None = None,
+             n_actions: int | None = None, n_features: int | None = None) -> SourceKnowledge:
+        """Read a file written by `save`, every member checked before it is used.
+
+        Only a regular file of at most `MAX_FILE_BYTES` is opened as an archive (a FIFO or a
+        device is refused without reading). Each member's declared uncompressed size and its
+        .npy header (dtype and shape) are checked against the limits, and against each other,
+        before a byte of it is decompressed; then its values (finite, indices in range,
+        pointers monotone, counts positive). With `n_states`, `n_actions` or `n_features`
+        given (the env's; `fits(env)` checks them too) a file sized for another env is refused.
 
         Raises:
-            ArtifactError: the file is missing, is not an npz archive, is not seapot source
-                knowledge, has an unknown version, or its arrays do not fit together.
+            ArtifactError: one line naming the file (and the member at fault): missing, not a
+                regular file, too large, not an npz archive, not seapot source knowledge, an
+                unknown version, a member over its limits, or arrays that do not fit together.
         """
-        if not os.path.isfile(path):
-            raise ArtifactError(f"{path}: no such file")
-        if not zipfile.is_zipfile(path):
-            raise ArtifactError(f"{path}: not a seapot source-knowledge file (those are {FORMAT} "
-                                ".npz archives, as `seapot learn-source` writes them)")
-        try:
-            with np.load(path, allow_pickle=False) as data:
-                header = _header(path, data)
-                missing = [name for name in _ARRAYS if name not in data.files]
-                if missing:
-                    raise ArtifactError(f"{path}: source-knowledge file without {missing}")
-                arrays = {name: data[name] for name in _ARRAYS}
-        except (ValueError, OSError, zipfile.BadZipFile, EOFError) as exc:
-            raise ArtifactError(f"{path}: not a seapot source-knowledge file (expected a "
-                                f"{FORMAT} .npz archive; reading it failed: {exc})") from None
-        except TypeError as exc:  # a corrupt header object
-            raise ArtifactError(f"{path}: corrupt source-knowledge file ({exc})") from None
+        arrays, header = _read_archive(path, n_states, n_actions)
         knowledge = cls(**arrays, metadata=header.get("metadata", {}))
         knowledge._check(path)
+        knowledge._check_shape(path, n_states, n_actions, n_features)
         return knowledge
+
+    def fits(self, env: Any, what: str = "source knowledge") -> None:
+        """Raise ArtifactError unless this knowledge is sized for `env` (states, actions, sensor)."""
+        from seapot.envs.contract import contract
+
+        c = contract(env)
+        sensor = c.sensor
+        features = None
+        if sensor is not None and self.sensor_values.shape[0]:
+            features = int(np.asarray(sensor.readings(np.zeros(1, np.int64))).reshape(1, -1).shape[1])
+        self._check_shape(what, c.n_states, int(env.action_space.n), features)
+
+    def _check_shape(self, path: Any, n_states: int | None, n_actions: int | None,
+                     n_features: int | None) -> None:
+        if n_states is not None and self.n_states != n_states:
+            raise ArtifactError(f"{path}: member 'q' has {self.n_states:,} states; the env has {n_states:,} "
+                                "(the file was made for another env)")
+        if n_actions is not None and self.n_actions != n_actions:
+            raise ArtifactError(f"{path}: member 'q' has {self.n_actions} actions; the env has {n_actions} "
+                                "(the file was made for another env)")
+        if n_features is not None and self.sensor_values.shape[0] and self.sensor_values.shape[1] != n_features:
+            raise ArtifactError(f"{path}: member 'sensor_values' has {self.sensor_values.shape[1]} sensor "
+                                f"features a reading; the env has {n_features}")
 
     def _check(self, path: str | os.PathLike) -> None:
         s, a = self.q.shape if self.q.ndim == 2 else (-1, -1)
@@ -252,21 +274,209 @@ class SourceKnowledge:
             problems.append("pointer arrays do not match the data they point into")
         elif np.any(np.diff(self.reach_ptr) < 0) or np.any(np.diff(self.sensor_ptr) < 0):
             problems.append("pointer arrays are not monotone")
+        elif self.reach_ptr[0] != 0 or self.sensor_ptr[0] != 0:
+            problems.append("pointer arrays do not start at 0")
         if problems:
             raise ArtifactError(f"{path}: corrupt source-knowledge file: {problems[0]}")
+        if s < 1 or a < 1:
+            raise ArtifactError(f"{path}: member 'q' has shape {self.q.shape}; at least one state and action")
+        bad = _first_bad(self.source_policy, 0, a - 1)
+        if bad is not None:
+            raise ArtifactError(f"{path}: member 'source_policy' holds action {bad}, outside 0..{a - 1}")
+        bad = _first_bad(self.reach_next, 0, s - 1)
+        if bad is not None:
+            raise ArtifactError(f"{path}: member 'reach_next' holds state {bad}, outside 0..{s - 1}")
+        if self.reach_count.size and self.reach_count.min() < 1:
+            raise ArtifactError(f"{path}: member 'reach_count' holds a count below 1 (outcome probabilities "
+                                "are count / total, so each must be in (0, 1])")
+        for name in ("value", "reach_reward", "sensor_values"):
+            x = getattr(self, name)
+            if x.size and not np.isfinite(x).all():
+                raise ArtifactError(f"{path}: member {name!r} holds NaN or infinite values")
+        if self.q.size and (np.isnan(self.q).any() or np.isposinf(self.q).any()):
+            raise ArtifactError(f"{path}: member 'q' holds NaN or +inf (only -inf, a pair never tried, is allowed)")
 
 
-def _header(path: str | os.PathLike, data: Any) -> dict[str, Any]:
-    if "header" not in data.files:
+# Limits of a source-knowledge file (docs/security-inputs.md). The largest scenario world
+# (2,000,000 states, 5 actions, 3 outcomes a pair) gives about 1 GB of arrays uncompressed.
+MAX_FILE_BYTES = 2**31  # the .npz on disk
+MAX_UNCOMPRESSED_BYTES = 2**31  # the declared sizes of all members together
+MAX_HEADER_CHARS = 1_000_000  # the JSON header
+MAX_MEMBERS = 32
+_DTYPES = {"source_policy": ("i", 1), "value": ("f", 1), "q": ("f", 2), "reach_ptr": ("i", 1),
+           "reach_next": ("i", 1), "reach_count": ("i", 1), "reach_reward": ("f", 1), "reach_done": ("b", 1),
+           "sensor_ptr": ("i", 1), "sensor_values": ("f", 2), "header": ("U", 0)}
+_NATIVE = {"i": np.int64, "f": np.float64, "b": np.bool_}
+
+
+def _first_bad(x: np.ndarray, lo: int, hi: int) -> int | None:
+    if not x.size:
+        return None
+    low, high = int(x.min()), int(x.max())
+    return low if low < lo else high if high > hi else None
+
+
+def _read_archive(path: str | os.PathLike, n_states: int | None = None, n_actions: int | None = None,
+                  ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """The checked arrays and header of a source-knowledge archive (see `SourceKnowledge.load`)."""
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0) | getattr(os, "O_CLOEXEC", 0)
+    try:
+        fd = os.open(os.fspath(path), flags)
+    except FileNotFoundError:
+        raise ArtifactError(f"{path}: no such file") from None
+    except (OSError, ValueError) as exc:
+        raise ArtifactError(f"{path}: cannot be opened ({getattr(exc, 'strerror', None) or exc})") from None
+    with os.fdopen(fd, "rb") as f:
+        st = os.fstat(f.fileno())
+        if not stat.S_ISREG(st.st_mode):
+            kind = "a directory" if stat.S_ISDIR(st.st_mode) else "not a regular file (a FIFO, device or socket)"
+            raise ArtifactError(f"{path}: is {kind}; source knowledge is an .npz file")
+        if st.st_size > MAX_FILE_BYTES:
+            raise ArtifactError(f"{path}: is {st.st_size:,} bytes; source-knowledge files are at most "
+                                f"{MAX_FILE_BYTES:,}")
+        os.set_blocking(f.fileno(), True)
+        if not zipfile.is_zipfile(f):
+            raise ArtifactError(f"{path}: not a seapot source-knowledge file (those are {FORMAT} "
+                                ".npz archives, as `seapot learn-source` writes them)")
+        _check_directory(path, f)
+        f.seek(0)
+        try:
+            with zipfile.ZipFile(f) as archive:
+                members = _members(path, archive)
+                header = _header(path, {"header": _member(path, archive, members["header"], "header")},
+                                 list(members))
+                missing = [name for name in _ARRAYS if name not in members]
+                if missing:
+                    raise ArtifactError(f"{path}: source-knowledge file without {missing}")
+                arrays = _arrays(path, archive, members, n_states, n_actions)
+        except (ValueError, OSError, zipfile.BadZipFile, EOFError, NotImplementedError) as exc:
+            if isinstance(exc, ArtifactError):
+                raise
+            raise ArtifactError(f"{path}: not a seapot source-knowledge file (expected a "
+                                f"{FORMAT} .npz archive; reading it failed: {str(exc)[:200]})") from None
+    return arrays, header
+
+
+def _check_directory(path: Any, f: Any) -> None:
+    """Refuse an archive whose central directory lists too many members or is too large,
+    before `zipfile` builds an object for each (its end record says, zip64 included)."""
+    end_record = getattr(zipfile, "_EndRecData", None)
+    if end_record is None:
+        return
+    f.seek(0)
+    record = end_record(f)
+    if record is None:
+        return
+    entries, size = record[zipfile._ECD_ENTRIES_TOTAL], record[zipfile._ECD_SIZE]
+    if entries > MAX_MEMBERS or size > MAX_MEMBERS * 1024:
+        raise ArtifactError(f"{path}: an archive of {entries:,} members ({size:,}-byte directory); source "
+                            f"knowledge has {len(_ARRAYS) + 1}")
+
+
+def _arrays(path: Any, archive: zipfile.ZipFile, members: dict[str, zipfile.ZipInfo],
+            n_states: int | None, n_actions: int | None) -> dict[str, np.ndarray]:
+    """The arrays, read in an order that fixes each one's shape before it is decompressed:
+    q gives (S, A) (checked against the env's, when given), the pointer arrays the entries."""
+    def read(name: str, shape: tuple[int | None, ...] | None = None) -> np.ndarray:
+        return _member(path, archive, members[name], name, shape)
+
+    out = {"q": read("q", (n_states, n_actions))}
+    S, A = out["q"].shape
+    out["source_policy"] = read("source_policy", (S,))
+    out["value"] = read("value", (S,))
+    out["reach_ptr"] = read("reach_ptr", (S * A + 1,))
+    out["sensor_ptr"] = read("sensor_ptr", (S + 1,))
+    n = int(out["reach_ptr"][-1]) if out["reach_ptr"].size else 0
+    m = int(out["sensor_ptr"][-1]) if out["sensor_ptr"].size else 0
+    for name in ("reach_next", "reach_count", "reach_reward", "reach_done"):
+        out[name] = read(name, (n,))
+    out["sensor_values"] = read("sensor_values", (m, None))
+    return {name: out[name] for name in _ARRAYS}
+
+
+def _members(path: Any, archive: zipfile.ZipFile) -> dict[str, zipfile.ZipInfo]:
+    """Member name (without .npy) -> info, after the declared sizes are checked."""
+    infos = archive.infolist()
+    if len(infos) > MAX_MEMBERS:
+        raise ArtifactError(f"{path}: an archive of {len(infos):,} members; source knowledge has {len(_ARRAYS) + 1}")
+    members: dict[str, zipfile.ZipInfo] = {}
+    total = 0
+    for info in infos:
+        name = info.filename.removesuffix(".npy")
+        if name in members:
+            raise ArtifactError(f"{path}: member {name!r} appears twice")
+        if info.compress_type not in (zipfile.ZIP_STORED, zipfile.ZIP_DEFLATED):
+            raise ArtifactError(f"{path}: member {name!r} uses compression {info.compress_type}; "
+                                "np.savez writes stored or deflated members")
+        total += info.file_size
+        if info.file_size > MAX_UNCOMPRESSED_BYTES or total > MAX_UNCOMPRESSED_BYTES:
+            raise ArtifactError(f"{path}: member {name[:60]!r} declares {info.file_size:,} bytes uncompressed "
+                                f"({total:,} so far); source-knowledge files hold at most {MAX_UNCOMPRESSED_BYTES:,}")
+        members[name] = info
+    if "header" not in members:
         raise ArtifactError(f"{path}: an npz archive but not seapot source knowledge (it has no "
-                            f"'header' entry; found {sorted(data.files)[:6]})")
+                            f"'header' entry; found {sorted(members)[:6]})")
+    return members
+
+
+def _member(path: Any, archive: zipfile.ZipFile, info: zipfile.ZipInfo, name: str,
+            expect: tuple[int | None, ...] | None = None) -> np.ndarray:
+    """One .npy member: its header checked (dtype, shape, and their size against the declared
+    uncompressed size) before its data is decompressed, then read exactly."""
+    kind, ndim = _DTYPES[name]
+    with archive.open(info) as f:
+        try:
+            version = np.lib.format.read_magic(f)
+            if version == (1, 0):
+                shape, fortran, dtype = np.lib.format.read_array_header_1_0(f, max_header_size=10_000)
+            elif version in ((2, 0), (3, 0)):
+                shape, fortran, dtype = np.lib.format.read_array_header_2_0(f, max_header_size=10_000)
+            else:
+                raise ValueError(f"npy format version {version}")
+        except ValueError as exc:
+            raise ArtifactError(f"{path}: member {name!r} is not a readable .npy array ({str(exc)[:120]})") from None
+        if dtype.kind != kind or dtype.hasobject or (kind != "U" and dtype.itemsize != (1 if kind == "b" else 8)):
+            want = {"i": "int64", "f": "float64", "b": "bool", "U": "a unicode string"}[kind]
+            raise ArtifactError(f"{path}: member {name!r} has dtype {dtype.str}; expected {want}")
+        if len(shape) != ndim:
+            raise ArtifactError(f"{path}: member {name!r} has shape {shape}; expected {ndim} dimension(s)")
+        if expect is not None and any(e is not None and e != got for e, got in zip(expect, shape)):
+            want = "(" + ", ".join("any" if e is None else f"{e:,}" for e in expect) + ")"
+            if name == "q":
+                raise ArtifactError(f"{path}: member 'q' has shape {shape} (states, actions); the env needs "
+                                    f"{want}: the file was made for another env")
+            raise ArtifactError(f"{path}: corrupt source-knowledge file: member {name!r} has shape {shape}; "
+                                f"expected {want}")
+        if kind == "U" and dtype.itemsize // 4 > MAX_HEADER_CHARS:
+            raise ArtifactError(f"{path}: member {name!r} is {dtype.itemsize // 4:,} characters; at most "
+                                f"{MAX_HEADER_CHARS:,}")
+        count = math.prod(shape)
+        nbytes = count * dtype.itemsize
+        if f.tell() + nbytes != info.file_size:
+            raise ArtifactError(f"{path}: member {name!r} declares shape {shape} of {dtype.str} ({nbytes:,} bytes), "
+                                f"which does not match its size in the archive ({info.file_size:,} bytes)")
+        data = f.read(nbytes)
+        if len(data) != nbytes:
+            raise ArtifactError(f"{path}: member {name!r} is truncated")
+    array = np.frombuffer(data, dtype=dtype, count=count).reshape(shape, order="F" if fortran else "C")
+    if kind == "U":
+        return np.array(array)
+    return np.ascontiguousarray(array, dtype=_NATIVE[kind])
+
+
+def _header(path: str | os.PathLike, data: Any, files: list[str]) -> dict[str, Any]:
+    if "header" not in data:
+        raise ArtifactError(f"{path}: an npz archive but not seapot source knowledge (it has no "
+                            f"'header' entry; found {sorted(files)[:6]})")
     try:
         header = json.loads(str(data["header"]))
-    except (ValueError, TypeError):
+    except (ValueError, TypeError, RecursionError):
         raise ArtifactError(f"{path}: its 'header' entry is not JSON") from None
     if not isinstance(header, dict) or header.get("format") != FORMAT:
         got = header.get("format") if isinstance(header, dict) else header
-        raise ArtifactError(f"{path}: format {got!r}, expected {FORMAT!r}")
+        raise ArtifactError(f"{path}: format {str(got)[:80]!r}, expected {FORMAT!r}")
+    if not isinstance(header.get("metadata", {}), dict):
+        raise ArtifactError(f"{path}: its header's metadata is not a JSON object")
     found = header.get("version")
     if isinstance(found, int) and not isinstance(found, bool) and 0 < found < VERSION:
         raise ArtifactError(f"{path}: source-knowledge version {found}, older than the version "
@@ -275,7 +485,7 @@ def _header(path: str | os.PathLike, data: Any) -> dict[str, Any]:
                             "re-create it with `seapot learn-source` (or "
                             "`SourceKnowledge.from_model` for an exact source)")
     if found != VERSION:
-        raise ArtifactError(f"{path}: source-knowledge version {header.get('version')!r}; this "
+        raise ArtifactError(f"{path}: source-knowledge version {json.dumps(header.get('version'))[:40]}; this "
                             f"seapot reads version {VERSION}")
     return header
 

@@ -283,6 +283,8 @@ class Scenario:
             params = self.params if method == self.method else {}
         if source is None and get_method(method).uses_source:
             source = self.source_knowledge()
+        if source is not None and hasattr(source, "fits"):
+            source.fits(env)  # knowledge of another env would run silently wrong
         rng = np.random.default_rng(self.seeds(run, stream)[1])
         return make_agent(method, env, source=source, rng=rng, bus=bus, **params)
 
