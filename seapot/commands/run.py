@@ -25,12 +25,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="override a value of the file, e.g. --set agent.n=4 --set run.episodes=20 "
                              "(repeatable; values in TOML syntax)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--no-events", action="store_true",
+                        help="do not write events.jsonl (the file's [run] events = false does the same; "
+                             "otherwise it stops at [run] events_max_mb, default 50 MB)")
 
 
 def run(args: argparse.Namespace) -> int:
     from seapot.exceptions import ConfigError
-    from seapot.scenario.runner import run_scenario
     from seapot.scenario import load_scenario
+    from seapot.scenario.limits import one_line, terminal_safe
+    from seapot.scenario.runner import run_scenario
 
     overrides = list(args.overrides)
     if args.seed is not None:
@@ -44,13 +48,17 @@ def run(args: argparse.Namespace) -> int:
     except OSError as exc:
         raise ConfigError(f"--out {out}: cannot write there ({exc.strerror})") from None
     for w in scenario.warnings:
-        print(f"warning: {w}", file=sys.stderr)
+        print(one_line(f"warning: {w}"), file=sys.stderr)
     methods = ", ".join(f"{m} ({eps} ep.)" for m, eps in scenario.methods(args.quick))
-    print(f"{scenario.name}: {settings.runs} run(s) of {methods}{' [quick]' if args.quick else ''}", flush=True)
+    print(terminal_safe(f"{scenario.name}: {settings.runs} run(s) of {methods}{' [quick]' if args.quick else ''}"),
+          flush=True)
     t0 = time.perf_counter()
-    result = run_scenario(scenario, quick=args.quick, out_dir=out, progress=not args.no_progress)
+    events = False if args.no_events else None
+    result = run_scenario(scenario, quick=args.quick, out_dir=out, progress=not args.no_progress, events=events,
+                          on_truncated=lambda line: print(f"note: {line}", file=sys.stderr, flush=True))
     print(result.summary())
-    print(f"wrote {out}/events.jsonl, results.json, summary.txt ({time.perf_counter() - t0:.1f} s)")
+    wrote = "events.jsonl, results.json, summary.txt" if result.events is not None else "results.json, summary.txt"
+    print(terminal_safe(f"wrote {out}/{wrote} ({time.perf_counter() - t0:.1f} s)"))
     failed = [c for c in result.checks if not c.ok]
     if failed:
         print(f"{len(failed)} of {len(result.checks)} check(s) failed", file=sys.stderr)

@@ -26,12 +26,15 @@ QUICK_LEARN_EPISODES = 200  # R-MAX source episodes with --quick ([run.quick] le
 QUICK_MAX_LEARN_STEPS = 1_000_000  # quick source episodes x the episode's step limit
 QUICK_MAX_BYTES = 3_000_000_000  # estimated memory of a quick run, tables and detectors
 MAX_PLANNING_STEPS = 10_000  # dyna-q simulated updates per real step (the textbook's largest is 50)
-MAX_PLANNING_UPDATES = 2_000_000_000  # planning_steps x quick steps (about 40 s of numba updates)
+MAX_PLANNING_UPDATES = 500_000_000  # planning_steps x quick steps (about 27 s at 54 ns an update, measured)
 MAX_RUN_CAP = 4096  # detector run-length bins (default 16); memory is 32 x run_cap bytes a state
 DETECTOR_MAX_BYTES = 1_000_000_000  # 32 x run_cap x states, every state seen
-# Bytes per state of a quick run's tables: the true model (5 actions x 3 successors x 25 bytes),
-# the source knowledge and target model built from it (about as much again, twice), values.
-BYTES_PER_STATE_ACTION = 3 * 25 * 3 + 64
+MAX_LIBRARY_SIZE = 32  # BPR's source worlds, each solved exactly (the default is 4)
+# Memory of a quick run per state of the task: the true model (5 actions x 3 successors), the
+# source knowledge and the target model built from it, values and queues. Measured with
+# /usr/bin/time on 65,536 and 524,288-state plan worlds: 3.8 and 2.6 kB a state.
+BYTES_PER_STATE = 3_500
+BYTES_PER_LIBRARY_STATE = 600  # BPR: each library world's solved Q (5 actions) and its table
 
 # -- event log --------------------------------------------------------------------------------
 EVENTS_MAX_MB = 50.0  # default [run] events_max_mb

@@ -18,6 +18,8 @@ from typing import Any
 
 
 from seapot.change import SIGNALS
+from seapot.scenario.budget import check_budget, quick_learn_episodes
+from seapot.scenario.limits import EVENTS_MAX_MB, EVENTS_MB_LIMIT
 from seapot.scenario.reader import apply_override, parse_toml, read_text
 from seapot.scenario.schema import (
     ScenarioError,
@@ -51,8 +53,8 @@ WORLD_KEYS = ("house", "plan", "legend", "landmarks", "height", "malmo", "margin
               "slip", "sensor_noise")
 TASK_KEYS = {"navigate": ("kind", "goal", "goals", "start", "max_steps"),
              "pick_and_place": ("kind", "item", "from", "to", "places", "start", "max_steps")}
-RUN_KEYS = ("runs", "episodes", "compare", "compare_episodes", "quick")
-QUICK_KEYS = ("runs", "episodes", "compare_episodes")
+RUN_KEYS = ("runs", "episodes", "compare", "compare_episodes", "quick", "events", "events_max_mb")
+QUICK_KEYS = ("runs", "episodes", "compare_episodes", "learn_episodes")
 CHANGE_KEYS = ("cell", "near", "within_steps", "after_event", "signal")
 BOUND_KEYS = tuple(f"{m}_{op}" for m in METRICS for op in ("at_least", "at_most"))
 FLAGS = ("local_goals_in_frontier", "exploration_in_subspace")
@@ -123,14 +125,16 @@ class _Loader:
         source_world = source.apply(base.copy())
         target_world = target.apply(base.copy())
         method, params, seed = self.agent(top.table("agent", {}))
-        run, quick = self.run_settings(top.table("run", {}), method)
+        run, quick = self.run_settings(top.table("run", {}), method, source.learn_episodes)
         events = self.events(top.array("events", []), target_world, task, start, places, run, quick)
         expect = self.expectations(top.table("expect", {}), method, run, events, target_world)
         for label, world in (("source", source_world), ("target", target_world)):
             self.check_task(label, world, task, start, env_options)
-        return Scenario(Path(self.path), name, title, description.strip(), world_source, task, start, env_options,
-                        source, target, events, method, params, seed, run, quick, expect, base,
-                        source_world, target_world, tuple(self.warnings))
+        scenario = Scenario(Path(self.path), name, title, description.strip(), world_source, task, start,
+                            env_options, source, target, events, method, params, seed, run, quick, expect, base,
+                            source_world, target_world, tuple(self.warnings))
+        check_budget(scenario)  # what `run --quick` could not finish in bounded time and memory
+        return scenario
 
     # -- [world] ------------------------------------------------------------------------------
     def world(self, sec: Section, name: str):
@@ -519,12 +523,14 @@ class _Loader:
         return method, params, seed
 
     # -- [run] --------------------------------------------------------------------------------
-    def run_settings(self, sec: Any, method: str):
+    def run_settings(self, sec: Any, method: str, learn: int | None):
         from seapot.registry import method_names
 
         if isinstance(sec, dict):
             sec = Section({}, "run", self.path)
         sec.allow(RUN_KEYS, "key of [run]")
+        log = {"events": sec.boolean("events", True),
+               "events_max_mb": sec.number("events_max_mb", EVENTS_MAX_MB, 0.001, EVENTS_MB_LIMIT)}
         runs = sec.integer("runs", 1, 1, 1000)
         episodes = sec.integer("episodes", 10, 1, 100_000)
         names = method_names()
@@ -536,13 +542,18 @@ class _Loader:
         if len(set(compare)) != len(compare):
             raise sec.error("compare", f"names a method twice: {show(list(compare))}")
         compare_eps = sec.integer("compare_episodes", None, 1, 100_000)
-        full = RunSettings(runs, episodes, compare, compare_eps)
+        full = RunSettings(runs, episodes, compare, compare_eps, learn, **log)
         q = sec.table("quick", {})
         if isinstance(q, dict):
-            return full, RunSettings(1, min(episodes, 5), compare, None if compare_eps is None else min(compare_eps, 5))
+            return full, RunSettings(1, min(episodes, 5), compare, None if compare_eps is None else min(compare_eps, 5),
+                                     quick_learn_episodes(learn, None), **log)
         q.allow(QUICK_KEYS, "key of [run.quick]")
+        if q.has("learn_episodes") and not learn:
+            raise q.error("learn_episodes", "only goes with [source] learn_episodes (the source is otherwise solved "
+                                            "exactly, with nothing to learn)")
         quick = RunSettings(q.integer("runs", 1, 1, 1000), q.integer("episodes", min(episodes, 5), 1, 100_000),
-                            compare, q.integer("compare_episodes", compare_eps, 1, 100_000))
+                            compare, q.integer("compare_episodes", compare_eps, 1, 100_000),
+                            quick_learn_episodes(learn, q.integer("learn_episodes", None, 1, learn or 1)), **log)
         return full, quick
 
     # -- [expect] -----------------------------------------------------------------------------

@@ -3,9 +3,11 @@
 `run_scenario(scenario)` runs every method of the scenario (its own, the compared ones, and
 "rmax" for one episode when a jump start is checked) for the configured runs and episodes,
 each run a `seapot.harness.Job` executed on a fresh target through a `RunSession` (so scripted
-events apply exactly as in the viewer, and seeds are those of `seapot experiment`). Every event goes to `events.jsonl`, tagged with its method and run; the measures and
-the checks go to `results.json` and a table to `summary.txt`. With the same seed the files are
-the same, byte for byte (no wall-clock times in them).
+events apply exactly as in the viewer, and seeds are those of `seapot experiment`). Every event goes
+to `events.jsonl`, tagged with its method and run (unless [run] events = false or `seapot run
+--no-events`; it stops at [run] events_max_mb, default 50 MB, with a final "events_truncated"
+record); the measures and the checks go to `results.json` and a table to `summary.txt`. With
+the same seed the files are the same, byte for byte (no wall-clock times in them).
 """
 
 from __future__ import annotations
@@ -14,23 +16,62 @@ import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, Any, Callable
 
 import numpy as np
 
 from seapot.events import Event
 from seapot.harness import FINAL_EPISODES, RunRecord, execute
+from seapot.scenario.limits import terminal_safe
 from seapot.scenario.spec import METRICS, Bound, ChangeCheck, Scenario
+
+class EventFile:
+    """events.jsonl, capped: past `max_bytes` nothing more is written but one final record,
+    `{"kind": "events_truncated", ...}`, saying how many events were left out from where.
+
+    Attributes:
+        written, dropped: events written and left out; truncated: whether the cap was reached.
+    """
+
+    def __init__(self, stream: IO[str], max_bytes: int, on_truncated: Callable[[str], None] | None = None) -> None:
+        self.stream, self.max_bytes, self.on_truncated = stream, int(max_bytes), on_truncated
+        self.size = self.written = self.dropped = 0
+        self.truncated = False
+        self._at: dict[str, Any] = {}
+
+    def write(self, record: dict[str, Any]) -> None:
+        if self.truncated:
+            self.dropped += 1
+            return
+        line = json.dumps(record, separators=(",", ":")) + "\n"
+        if self.size + len(line) > self.max_bytes:
+            self.truncated, self.dropped = True, 1
+            self._at = {k: record[k] for k in ("method", "run", "kind", "episode", "step") if k in record}
+            if self.on_truncated is not None:
+                self.on_truncated(f"events.jsonl reached its cap of {self.max_bytes / 1e6:g} MB ([run] events_max_mb); "
+                                  "later events are not written (a final 'events_truncated' record counts them)")
+            return
+        self.stream.write(line)
+        self.size += len(line)
+        self.written += 1
+
+    def close(self) -> None:
+        if self.truncated:
+            self.stream.write(json.dumps({"kind": "events_truncated", "max_bytes": self.max_bytes,
+                                          "written": self.written, "dropped": self.dropped,
+                                          "first_dropped": self._at}, separators=(",", ":")) + "\n")
+        self.stream.close()
+
 
 class _EventLog:
     """Writes each event as one JSON line, tagged with method and run."""
 
-    def __init__(self, stream: IO[str] | None, method: str, run: int) -> None:
-        self.stream, self.prefix = stream, {"method": method, "run": run}
+    def __init__(self, log: EventFile | None, method: str, run: int) -> None:
+        self.log, self.prefix = log, {"method": method, "run": run}
 
     def __call__(self, e: Event) -> None:
-        if self.stream is not None:
-            self.stream.write(json.dumps({**self.prefix, **e.to_dict()}, separators=(",", ":")) + "\n")
+        if self.log is not None:
+            self.log.write({**self.prefix, **e.to_dict()})
 
 
 @dataclass
@@ -51,6 +92,7 @@ class ScenarioResult:
     records: dict[str, list[RunRecord]]
     episodes: dict[str, int]
     checks: list[CheckResult]
+    events: dict[str, Any] | None = None  # events.jsonl: written, dropped, truncated, max_bytes (None: not written)
 
     @property
     def ok(self) -> bool:
@@ -74,6 +116,7 @@ class ScenarioResult:
             "checks": [{"key": c.key, "ok": c.ok, "wanted": c.wanted, "measured": c.measured} for c in self.checks],
             "ok": self.ok,
             "warnings": list(sc.warnings),
+            "events": self.events,
         }
 
     def table(self) -> str:
@@ -92,8 +135,9 @@ class ScenarioResult:
                          for r in rows)
 
     def summary(self) -> str:
+        """The summary text (user strings with control characters escaped: it goes to a terminal)."""
         sc = self.scenario
-        lines = [sc.name if sc.title == sc.name else f"{sc.name}: {sc.title}", self.table()]
+        lines = [sc.name if sc.title == sc.name else f"{sc.name}: {terminal_safe(sc.title)}", self.table()]
         if self.checks:
             lines.append("checks:")
             lines += [f"  {c.line()}" for c in self.checks]
@@ -104,7 +148,10 @@ class ScenarioResult:
             for r in recs:
                 lines += [f"warning: {r.method} run {r.run}: {s} (skipped)" for s in r.skipped]
         lines += [f"warning: {w}" for w in sc.warnings]
-        return "\n".join(lines)
+        if self.events and self.events["truncated"]:
+            lines.append(f"note: events.jsonl reached its cap of {self.events['max_bytes'] / 1e6:g} MB "
+                         f"([run] events_max_mb); {self.events['dropped']:,} later event(s) were not written")
+        return terminal_safe("\n".join(lines), keep_newlines=True)
 
     def write(self, out_dir: str | os.PathLike) -> None:
         out = Path(out_dir)
@@ -113,24 +160,34 @@ class ScenarioResult:
 
 
 def run_scenario(scenario: Scenario, *, quick: bool = False, out_dir: str | os.PathLike | None = None,
-                 progress: bool = False) -> ScenarioResult:
+                 progress: bool = False, events: bool | None = None,
+                 on_truncated: Callable[[str], None] | None = None) -> ScenarioResult:
     """Run every method of `scenario` and check its expectations.
 
     Args:
         scenario: a loaded scenario.
-        quick: use the [run.quick] settings.
+        quick: use the [run.quick] settings (and its R-MAX source episodes).
         out_dir: where events.jsonl, results.json and summary.txt go (None: nowhere).
         progress: show a progress bar (stderr).
+        events: write events.jsonl (None: as [run] events says, default true); it stops at
+            [run] events_max_mb (default 50 MB) with a final "events_truncated" record.
+        on_truncated: called once, with one line, when events.jsonl reaches its cap.
     """
     from tqdm import tqdm
 
+    scenario = scenario.for_run(quick)
     settings = scenario.settings(quick)
     methods = scenario.methods(quick)
     if any(_uses_source(m) for m, _ in methods):
         _source_knowledge(scenario, progress)  # once, shared by every run and method
     if out_dir is not None:
         Path(out_dir).mkdir(parents=True, exist_ok=True)
-    log = open(Path(out_dir) / "events.jsonl", "w") if out_dir is not None else None
+    write_events = settings.events if events is None else events
+    log = None
+    if out_dir is not None and write_events:
+        log = EventFile(open(Path(out_dir) / "events.jsonl", "w"), int(settings.events_max_mb * 1e6), on_truncated)
+    elif out_dir is not None:
+        (Path(out_dir) / "events.jsonl").unlink(missing_ok=True)  # no stale log of an earlier run
     total = settings.runs * sum(eps for _, eps in methods)
     bar = tqdm(total=total, unit="ep", disable=not progress, desc=scenario.name, leave=False)
     records: dict[str, list[RunRecord]] = {m: [] for m, _ in methods}
@@ -142,7 +199,11 @@ def run_scenario(scenario: Scenario, *, quick: bool = False, out_dir: str | os.P
         bar.close()
         if log is not None:
             log.close()
-    result = ScenarioResult(scenario, quick, records, dict(methods), [])
+    info = None
+    if log is not None:
+        info = {"written": log.written, "dropped": log.dropped, "truncated": log.truncated,
+                "max_bytes": log.max_bytes}
+    result = ScenarioResult(scenario, quick, records, dict(methods), [], info)
     result.checks = evaluate(scenario, result)
     if out_dir is not None:
         result.write(out_dir)

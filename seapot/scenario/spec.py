@@ -9,6 +9,7 @@ the viewer both run a scenario through a `RunSession`, so they see the same run.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import zlib
 from dataclasses import dataclass, field
@@ -105,6 +106,9 @@ class RunSettings:
     episodes: int = 10
     compare: tuple[str, ...] = ()
     compare_episodes: int | None = None  # episodes of the compared methods (default: episodes)
+    learn_episodes: int | None = None  # R-MAX source episodes ([source] learn_episodes; capped for --quick)
+    events: bool = True  # write events.jsonl ([run] events)
+    events_max_mb: float = 50.0  # stop writing it past this size ([run] events_max_mb)
 
 
 @dataclass(frozen=True)
@@ -253,6 +257,18 @@ class Scenario:
 
     def settings(self, quick: bool = False) -> RunSettings:
         return self.quick if quick else self.run
+
+    def for_run(self, quick: bool = False) -> Scenario:
+        """The scenario as a run of it learns its source: with --quick, the R-MAX source
+        episodes are those of [run.quick] (at most 200 by default), in a copy whose tables
+        say so (so its jobs and cached source are its own)."""
+        learn = self.quick.learn_episodes if quick else self.source.learn_episodes
+        if learn == self.source.learn_episodes:
+            return self
+        tables = copy.deepcopy(self.tables)
+        tables.setdefault("source", {})["learn_episodes"] = learn
+        return dataclasses.replace(self, source=dataclasses.replace(self.source, learn_episodes=learn),
+                                   tables=tables, _knowledge=None)
 
     # -- seeds: the one scheme of every run, headless, in the viewer and in experiments ---------
     def source_rng(self) -> np.random.Generator:
