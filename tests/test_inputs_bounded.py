@@ -396,3 +396,10 @@ def test_npz_that_is_a_fifo_or_device_is_refused(tmp_path):
         SourceKnowledge.load(tmp_path / "k.npz")
     with pytest.raises(ArtifactError, match="not a regular file"):
         SourceKnowledge.load("/dev/zero")
+
+
+def test_learn_source_refuses_to_write_into_a_fifo(tmp_path):
+    os.mkfifo(tmp_path / "k.npz")
+    result = cli("learn-source", "--env", "FrozenLake-v1", "--episodes", "1", "--out", str(tmp_path / "k.npz"),
+                 "--no-progress", timeout=30, memory=None)
+    one_error_line(result, "--out", "not a regular file")  # was: learned, then blocked opening the FIFO to save

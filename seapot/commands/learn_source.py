@@ -46,6 +46,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.episodes < 1:
         raise ConfigError(f"--episodes must be at least 1, got {args.episodes}")
+    _check_out(args.out)
     env_kwargs = _env_kwargs(args.env_kwargs)
     env = make_env(args.env, env_kwargs)
     adapter = make_adapter(env)
@@ -88,6 +89,21 @@ def make_env(env_id: str, env_kwargs: dict):
         raise ConfigError(f"--env {env_id!r}: {exc}") from None
     except TypeError as exc:
         raise ConfigError(f"--env-kwargs {json.dumps(env_kwargs)} for {env_id}: {exc}") from None
+
+
+def _check_out(path: str) -> None:
+    """--out is a new file or a regular one: writing to a FIFO would block, to a device not save."""
+    import os
+    import stat
+
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        return
+    except OSError as exc:
+        raise ConfigError(f"--out {path}: cannot be used ({exc.strerror})") from None
+    if not stat.S_ISREG(mode):
+        raise ConfigError(f"--out {path}: is not a regular file (a directory, FIFO or device); give a .npz file name")
 
 
 def _env_kwargs(text: str) -> dict:
