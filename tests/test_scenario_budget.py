@@ -221,3 +221,14 @@ def test_an_error_quoting_control_characters_is_one_escaped_line(tmp_path, capsy
     assert main(["validate", str(path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "\x1b" not in err
+
+
+def test_default_quick_source_learning_is_shortened_to_fit_the_step_budget(tmp_path, capsys):
+    long = {r"^\[target\]": "[source]\nlearn_episodes = 1000\n\n[target]",
+            r"^start = (.*)": "start = \\1\nmax_steps = 10000"}
+    sc = load_scenario(_file(tmp_path, **long))  # 200 x 10,000 steps would not fit: fewer are learned
+    quick_steps = 2 * 5 * 10_000
+    assert sc.quick.learn_episodes == (L.QUICK_MAX_STEPS - quick_steps) // 10_000
+    given = _file(tmp_path, name="given.toml", **long, **{r"^quick = .*": "quick = { runs = 2, episodes = 5, "
+                                                                          "learn_episodes = 200 }"})
+    _refused(capsys, given, "run.quick", "200 R-MAX source episodes")  # asked for: refused, not shortened

@@ -41,8 +41,13 @@ def quick_learn_episodes(learn: int | None, given: int | None) -> int | None:
     return given if given is not None else min(learn, L.QUICK_LEARN_EPISODES)
 
 
-def check_budget(sc: Scenario) -> None:
-    """Raise ScenarioError for a setting `run --quick` could not run within the bounds."""
+def check_budget(sc: Scenario, learn_given: bool = False) -> None:
+    """Raise ScenarioError for a setting `run --quick` could not run within the bounds.
+
+    The default quick source learning (`learn_given` False: no [run.quick] learn_episodes) is
+    not refused but shortened, in `sc.quick`, to what the step budget leaves."""
+    import dataclasses
+
     from seapot.registry import get_method
 
     path = str(sc.path)
@@ -57,6 +62,9 @@ def check_budget(sc: Scenario) -> None:
                             f"at most {L.QUICK_MAX_EPISODES:,}: lower [run.quick] runs or episodes")
     steps = episodes * max_steps
     learn = sc.quick.learn_episodes if any(get_method(m).uses_source for m, _ in methods) else None
+    if learn and not learn_given and steps + learn * max_steps > L.QUICK_MAX_STEPS:
+        learn = max(1, (L.QUICK_MAX_STEPS - steps) // max_steps)
+        sc.quick = dataclasses.replace(sc.quick, learn_episodes=learn)
     learn_steps = (learn or 0) * max_steps
     if steps + learn_steps > L.QUICK_MAX_STEPS:
         what = f"{episodes:,} episodes x {max_steps:,} steps (the step limit)"

@@ -103,6 +103,7 @@ class _Loader:
         self.top = Section(data, "", path)
         self.warnings: list[str] = []
         self.mission = None  # the Malmo mission of world.malmo, for task.goal = "mission"
+        self.quick_learn_given = False  # [run.quick] learn_episodes is the file's (else capped to fit)
 
     def load(self) -> Scenario:
         top = self.top
@@ -133,7 +134,7 @@ class _Loader:
         scenario = Scenario(Path(self.path), name, title, description.strip(), world_source, task, start,
                             env_options, source, target, events, method, params, seed, run, quick, expect, base,
                             source_world, target_world, tuple(self.warnings))
-        check_budget(scenario)  # what `run --quick` could not finish in bounded time and memory
+        check_budget(scenario, self.quick_learn_given)  # what `run --quick` could not finish in bounded time and memory
         return scenario
 
     # -- [world] ------------------------------------------------------------------------------
@@ -548,6 +549,7 @@ class _Loader:
             return full, RunSettings(1, min(episodes, 5), compare, None if compare_eps is None else min(compare_eps, 5),
                                      quick_learn_episodes(learn, None), **log)
         q.allow(QUICK_KEYS, "key of [run.quick]")
+        self.quick_learn_given = q.has("learn_episodes")
         if q.has("learn_episodes") and not learn:
             raise q.error("learn_episodes", "only goes with [source] learn_episodes (the source is otherwise solved "
                                             "exactly, with nothing to learn)")
