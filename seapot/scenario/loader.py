@@ -3,7 +3,10 @@
 Order matters for good messages: the world is built first, so that the task is checked
 against its landmarks, edits and events against its cells, and the whole is simulated (source
 and target edits, then every scripted event in time order on a copy of the target) before a
-run could meet a problem. The format itself is documented in docs/scenarios.md.
+run could meet a problem. Last, `seapot.scenario.budget.check_budget` refuses what `seapot run
+--quick` could not finish in bounded time and memory; `validate` and `run` both load through
+here, so the limits (seapot.scenario.limits, docs/security-inputs.md) are one definition. The
+format itself is documented in docs/scenarios.md.
 """
 
 from __future__ import annotations
