@@ -293,3 +293,25 @@ def test_every_claim_analyses_and_plots_its_arms(name, tmp_path):
     json.dumps(summary)  # plain data
     report.plot_claim(data, out, tmp_path / "f.png")
     assert (tmp_path / "f.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_the_targets_optimum_is_computed_once_for_all_claims(monkeypatch, tmp_path):
+    """Every claim reports the target's optimal return; one `all` computes it once per target
+    (seconds each on the Minecraft-like house), whatever the source or method of the arm."""
+    import seapot.harness as harness
+    from seapot.experiments import claims
+
+    calls = []
+    real = harness.score_policy
+    monkeypatch.setattr(harness, "score_policy", lambda job, *a, **k: calls.append(job) or real(job, *a, **k))
+    monkeypatch.setattr(claims, "_OPTIMA", {})
+    opt = Options(runs=1, episodes=1)
+    exact = Arm("taxi", claims.TARGETS["taxi"], claims.SEAPOT).jobs(opt)[0]
+    learned = Arm("taxi", claims.TARGETS["taxi"], claims.RMAX, source_kind="learned").jobs(opt)[0]
+    other = Arm("taxi", claims.SOURCE, claims.SEAPOT).jobs(opt)[0]
+    cache = str(tmp_path)
+    first = claims._optimal_return(exact, cache)
+    assert claims._optimal_return(learned, cache) == first
+    assert len(calls) == 1
+    claims._optimal_return(other, cache)
+    assert len(calls) == 2

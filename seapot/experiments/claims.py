@@ -270,8 +270,6 @@ class ClaimData:
 def collect(claim: Claim, opt: Options, results: dict[str, dict[str, Any]],
             cache_dir: str | None = None) -> ClaimData:
     """Gather a claim's stored results into arrays, plus optimal returns and task differences."""
-    from seapot.harness import score_policy, target_reference
-
     arms, optimal, delta, estimated = [], {}, {}, {}
     opt = claim.options(opt)
     for arm in claim.all_arms(opt):
@@ -283,12 +281,27 @@ def collect(claim: Claim, opt: Options, results: dict[str, dict[str, Any]],
         key = (arm.env, arm.target.name)
         if key not in optimal:
             job = jobs[0]
-            ref = target_reference(job, cache_dir)
-            optimal[key] = score_policy(job, ref["optimal_policy"], cache_dir)
+            optimal[key] = _optimal_return(job, cache_dir)
             delta[key] = _delta(job)
             if claim.name == "task-difference":
                 estimated[key] = _estimated_delta(job, arm.env, opt, cache_dir)
     return ClaimData(claim, opt, arms, optimal, delta, estimated)
+
+
+_OPTIMA: dict[str, float] = {}  # the target's optimal return, per target world and task
+
+
+def _optimal_return(job: Job, cache_dir: str | None) -> float:
+    """The optimal policy's exact expected return in the job's target; every claim of one
+    `experiment all` shares it (on the Minecraft-like house it costs seconds per claim)."""
+    from seapot.harness import score_policy, target_reference
+
+    data = json.loads(job.scenario)
+    key = canonical({k: v for k, v in data.items() if k not in ("source", "agent", "name")})
+    if key not in _OPTIMA:
+        ref = target_reference(job, cache_dir)
+        _OPTIMA[key] = score_policy(job, ref["optimal_policy"], cache_dir)
+    return _OPTIMA[key]
 
 
 def _delta(job: Job) -> int:
