@@ -315,3 +315,13 @@ def test_the_targets_optimum_is_computed_once_for_all_claims(monkeypatch, tmp_pa
     assert len(calls) == 1
     claims._optimal_return(other, cache)
     assert len(calls) == 2
+
+
+def test_quick_caps_only_the_minecraft_houses_steps():
+    from seapot.commands.experiment import QUICK
+    from seapot.experiments import claims
+
+    opt = Options(env_max_steps=QUICK["env_max_steps"])
+    assert claims.scenario("minecraft", claims.TARGETS["minecraft"], opt)["task"]["max_steps"] == 2000
+    assert "max_steps" not in claims.scenario("taxi", claims.TARGETS["taxi"], opt)["task"]
+    assert "max_steps" not in claims.scenario("minecraft", claims.TARGETS["minecraft"], Options())["task"]

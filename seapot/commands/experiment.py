@@ -22,7 +22,9 @@ from seapot.exceptions import ConfigError
 NAME = "experiment"
 HELP = "reproduce the paper's experiments (claims 1-5, studies 6-7, or all) with statistics, figures and a report"
 
-QUICK = {"runs": 3, "episodes": 12, "source_episodes": 10}
+# --quick, a smoke run: the same arms and tables in a few minutes. The Minecraft-like house's
+# own limit (7,920 steps) would let its first episodes cost most of that.
+QUICK = {"runs": 2, "episodes": 10, "source_episodes": 10, "env_max_steps": (("minecraft", 2000),)}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -38,7 +40,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default="results", help="output folder (default ./results)")
     parser.add_argument("--quick", action="store_true",
                         help=f"a smoke run: {QUICK['runs']} runs x {QUICK['episodes']} episodes "
-                             "(unless --runs/--episodes say otherwise)")
+                             "(unless --runs/--episodes say otherwise), the Minecraft-like house "
+                             f"at {dict(QUICK['env_max_steps'])['minecraft']:,} steps an episode")
     parser.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
     parser.add_argument("--source", choices=("exact", "learned"), default="exact",
                         help="source knowledge: the source world solved (default) or learned by R-MAX")
@@ -78,7 +81,8 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"--max-steps must be at least 1, got {args.max_steps}")
     envs = tuple(e.strip() for e in args.envs.split(",") if e.strip()) if args.envs else None
     opt = Options(runs=runs, episodes=episodes, envs=envs, seed=args.seed, max_steps=args.max_steps,
-                  source=args.source, source_episodes=source_episodes)
+                  source=args.source, source_episodes=source_episodes,
+                  env_max_steps=QUICK["env_max_steps"] if args.quick else ())
     for name in names:
         CLAIMS[name].envs(opt)  # unknown environments fail before anything runs
     out = Path(args.out)

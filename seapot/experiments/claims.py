@@ -99,7 +99,8 @@ def scenario(env: str, target: Variant, opt: Options, source: Variant | None = N
     the source world's, solved exactly or learned by R-MAX for `SOURCE_EPISODES[env]` episodes
     (`source_kind`, default the options')."""
     base = ENVS[env]
-    limit = opt.max_steps if opt.max_steps is not None else EPISODE_LIMITS.get(env)
+    limit = opt.max_steps if opt.max_steps is not None else dict(opt.env_max_steps).get(
+        env, EPISODE_LIMITS.get(env))
     task = {**base["task"], **({"max_steps": int(limit)} if limit is not None else {})}
     out = {"name": f"{env}-{target.name}", "world": dict(base["world"]), "task": task,
            "agent": {"seed": int(opt.seed)}, "target": target.edits()}
@@ -167,6 +168,7 @@ class Options:
     envs: tuple[str, ...] | None = None  # None: each claim's own (the paper's) environments
     seed: int = 0
     max_steps: int | None = None
+    env_max_steps: tuple[tuple[str, int], ...] = ()  # per env, where max_steps is None (--quick)
     source: str = "exact"  # "exact": the source world solved; "learned": by R-MAX (SOURCE_EPISODES)
     source_episodes: int | None = None  # None: SOURCE_EPISODES (R-MAX episodes learning each source)
 
