@@ -773,6 +773,7 @@ def test_a_port_refused_for_lack_of_permission_is_not_called_taken(monkeypatch):
 
 
 def test_host_0000_gives_this_machines_address_and_the_page_answers_there():
+    import urllib.error
     import urllib.request
 
     from web.app import page_address, public_address
@@ -782,9 +783,13 @@ def test_host_0000_gives_this_machines_address_and_the_page_answers_there():
     assert page_address("127.0.0.1", 8080) == "http://127.0.0.1:8080"
     with ViewerApp(resolve_scenario("taxi"), shadows=False, playing=False) as app:
         url = app.start(host="0.0.0.0", port=0)
-        assert url == f"http://{ip}:{app.port}" and not url.startswith("http://0.0.0.0")
+        # Reachable from other machines: the address holds a token (web.gate), as Jupyter's does.
+        assert url == f"http://{ip}:{app.port}/?token={app.token}" and len(app.token) == 32
         with urllib.request.urlopen(url, timeout=10) as reply:
             assert reply.status == 200
+        with pytest.raises(urllib.error.HTTPError) as refused:
+            urllib.request.urlopen(f"http://{ip}:{app.port}/", timeout=10)
+        assert refused.value.code == 403
 
 
 # -- start-up: the page before the agent, numba kernels warmed before the first step ---------------

@@ -32,10 +32,11 @@ from __future__ import annotations
 
 import contextlib
 import errno
-import io
 import socket
+import sys
 import threading
 import time
+import traceback
 from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -50,11 +51,13 @@ from voxelhome.blocks import AIR, BLOCKS, OBSTACLE
 from voxelhome.errors import WorldEditError
 from voxelhome.world import FEET, HEADING_DX, HEADING_DY
 from web.checks import edit_problem
+from web.gate import AUTO, Gate, Inbox, default_origins, guarded_server, is_loopback, normalize_origin, resolve_token
 from web.ghost import Ghost
 from web.legend import legend_html
 from web.methods import AgentFactory, method_names, method_title
 from web.raycast import agent_hit, raycast
 from web.readout import RunReadout, explain_mode
+from web.safety import RateLimiter, TokenBucket, finite_number, md_escape
 from web.scenarios import ViewerScenario, house_scenarios, resolve_scenario, scenario_files
 from web.scene import LAYER_LABELS, HouseScene, LayerToggles, cell_center
 from web.warmup import warm_up
@@ -62,6 +65,15 @@ from web.warmup import warm_up
 HISTORY_CAP = 400  # readings kept per state for the change plot
 PLOT_PERIOD = 0.25  # seconds between plot refreshes while playing
 SPEED_RANGE = (1, 200)  # agent steps per second (the slider's range; `seapot serve --speed`)
+MAX_STEPS_PER_TICK = SPEED_RANGE[1] // 4  # the stepping loop never takes more at once (it holds the run lock)
+# What one client may do, per second and in a burst (web.safety.RateLimiter): clicks that edit
+# the house; other actions (buttons, hotkeys, checkboxes, menus); slider values while dragging.
+# The whole server takes at most SERVER_RATE_FACTOR times that from all clients together.
+RATES = {"edit": (4.0, 8), "action": (10.0, 20), "value": (30.0, 60)}
+SERVER_RATE_FACTOR = 4
+NOTICE_INTERVAL = 3.0  # seconds between notices to one client about what it sent
+STEPPER_FAILURES = (3, 10.0)  # this many failures of the stepping thread within this many seconds pause the run
+RAY_LIMIT = 1e6  # a click's ray: coordinates beyond this are not the house's space
 COMPARE_METHOD = "rmax"  # the side-by-side ghost: learning from nothing, on the same edits
 PICK_UP, PUT_DOWN = 3, 4  # voxelhome.Actions
 # Keyboard control, MiniGrid's manual control: (what, the button's label, hotkeys). viser's own
@@ -173,6 +185,16 @@ class _Steered:
         return getattr(self._agent, name)
 
 
+def clamp_speed(value, fallback: float = 6.0) -> float:
+    """A speed the stepping loop can run at: finite, within `SPEED_RANGE`; `fallback` when
+    `value` is not a finite number (NaN, infinity, a string)."""
+    f = finite_number(value)
+    if f is None:
+        f = fallback
+    lo, hi = SPEED_RANGE
+    return float(min(max(f, lo), hi))
+
+
 class ViewerApp:
     """The viewer: serve it with `start()`, stop it with `close()`.
 
@@ -200,7 +222,7 @@ class ViewerApp:
         self.scenario = scenario or resolve_scenario(None)
         self.agent_factory = agent_factory
         self.shadows = shadows
-        self.speed = float(speed)
+        self._speed = clamp_speed(speed)
         self.playing = playing
         self.compare = compare
         self.warm = warm
@@ -238,26 +260,60 @@ class ViewerApp:
         self._closed = False
         self._followed: tuple[float, float] | None = None
         self._in_plots_tab = False
+        # Serving others (start): where, with which token; what clients may send (web.gate, web.safety).
+        self.host = "127.0.0.1"
+        self.token: str | None = None
+        self.gate: Gate | None = None
+        self.inbox: Inbox | None = None
+        self._inputs: dict[str, tuple[str, object]] = {}  # GUI handle uuid -> (key in _gui, handle)
+        self._commands: dict[str, object] = {}  # command uuid -> handle
+        self._limits = {kind: RateLimiter(rate, burst, NOTICE_INTERVAL) for kind, (rate, burst) in RATES.items()}
+        self._server_limits = {kind: TokenBucket(rate * SERVER_RATE_FACTOR, burst * SERVER_RATE_FACTOR)
+                               for kind, (rate, burst) in RATES.items()}
+        self._complaints = RateLimiter(1.0 / NOTICE_INTERVAL, 2)  # refusals of bad values reported per client
+        self._notices: deque[tuple[int | None, str]] = deque(maxlen=200)  # (client, text), shown by the loop
+        self._restarting = threading.Lock()  # one restart from the page at a time
+        self._stepper_lock = threading.Lock()
+        self._failures: deque[float] = deque(maxlen=STEPPER_FAILURES[0])
+
+    @property
+    def speed(self) -> float:
+        """Agent steps per second while playing; always finite and within `SPEED_RANGE`
+        (a value outside is clamped, one that is not a number leaves the speed as it was)."""
+        return self._speed
+
+    @speed.setter
+    def speed(self, value) -> None:
+        self._speed = clamp_speed(value, self._speed)
 
     # -- life cycle ------------------------------------------------------------------------
-    def start(self, host: str = "127.0.0.1", port: int = 8080, wait: bool = True) -> str:
+    def start(self, host: str = "127.0.0.1", port: int = 8080, wait: bool = True, token=AUTO,
+              origins: tuple[str, ...] = ()) -> str:
         """Start the server and the stepping thread; returns the page's address.
 
         The page shows the house at once; the agent is prepared on the stepping thread. With
         `wait`, return only once it is ready (and raise what preparing it raised).
 
+        Args:
+            token: required on every request (then in the returned address, `?token=...`).
+                `AUTO` (the default): a fresh one unless `host` is loopback; None: none.
+            origins: pages allowed to open the websocket besides the server's own addresses
+                (`web.gate.default_origins`), e.g. "https://viewer.example.org".
+
         Raises:
             PortInUseError: `port` cannot be had (checked before viser could move to another).
-            ConfigError: the run cannot be built (with `wait`).
+            ConfigError: the run cannot be built (with `wait`), or an origin is not one.
         """
+        try:
+            extra = {normalize_origin(o) for o in origins}
+        except ValueError as exc:
+            raise ConfigError(f"--allow-origin: {exc}") from None
         if port == 0:
             port = free_port(host if host not in ("", "0.0.0.0") else "127.0.0.1")
         check_port_free(host, port)
-        with contextlib.redirect_stdout(io.StringIO()):  # viser's banner; we print the address ourselves
-            server = viser.ViserServer(host=host, port=port, label="seapot", verbose=False)
-        if server.get_port() != port:  # lost a race for the port: viser moved on silently
-            server.stop()
-            raise PortInUseError(f"port {port} on {host} was taken while starting; choose another with --port")
+        self.host, self.token = host, resolve_token(host, token)
+        self.gate = Gate(port, default_origins(host, port) | extra, self.token)
+        server = guarded_server(host, port, self.gate, label="seapot", verbose=False)
         self.server = server
         try:
             self._setup_server(server)
@@ -266,7 +322,21 @@ class ViewerApp:
         except BaseException:
             self.close()
             raise
-        return page_address(host, port)
+        return page_address(host, port) + (f"/?token={self.token}" if self.token else "")
+
+    @property
+    def exposed(self) -> bool:
+        """True when other machines can reach the viewer (and so edit the house)."""
+        return not is_loopback(self.host)
+
+    def exposure_markdown(self) -> str:
+        """The page's line saying who else can edit (empty when only this machine can connect)."""
+        if not self.exposed:
+            return ""
+        where = md_escape(self.host or "all interfaces")
+        if self.token:
+            return f"**Served on {where}: anyone with the link can edit** (the link holds the token)."
+        return f"**Served on {where} without a token: anyone who can reach it can edit.**"
 
     def wait_ready(self, timeout: float = 300.0) -> None:
         """Block until the first run is built; raise what building it raised."""
@@ -293,6 +363,7 @@ class ViewerApp:
         self._refresh_gui(force=True)
         server.scene.on_click()(lambda ev: self._on_click(ev, remove=self._click_removes()))
         server.scene.on_click(modifier="shift")(lambda ev: self._on_click(ev, remove=True))
+        self._guard_inbox(server)
         self._thread = threading.Thread(target=self._prepare_and_loop, name="seapot-viewer-stepper", daemon=True)
         self._thread.start()
 
@@ -307,7 +378,52 @@ class ViewerApp:
             self._refresh_gui(force=True)
         finally:
             self.ready.set()
-        self._loop()
+        self._supervise()
+
+    def _supervise(self) -> None:
+        """Run the stepping loop; when it fails, say so (page and stderr) and run it again.
+
+        A run that keeps failing (`STEPPER_FAILURES`) is paused rather than retried for ever;
+        Play tries again.
+        """
+        while not self._stop.is_set():
+            try:
+                self._loop()
+            except BaseException as exc:  # never silently dead
+                self._stepper_failed(exc)
+                self._stop.wait(0.05)
+
+    def _stepper_failed(self, exc: BaseException) -> None:
+        now = time.monotonic()
+        self._failures.append(now)
+        limit, window = STEPPER_FAILURES
+        paused = len(self._failures) == limit and now - self._failures[0] <= window
+        what = f"{type(exc).__name__}: {exc}"
+        print("seapot viewer: the stepping thread failed; restarting it\n"
+              + "".join(traceback.format_exception(type(exc), exc, exc.__traceback__)), file=sys.stderr, flush=True)
+        try:
+            if paused:
+                self._failures.clear()
+                self.playing = False
+                self._sync_play_button()
+                self._note(f"stepping failed ({what}) {limit} times in {window:g} s: paused; press Play to try again")
+            else:
+                self._note(f"stepping failed ({what}); restarted")
+        except Exception as again:  # the page could not be told: stderr has it
+            print(f"seapot viewer: could not show the failure on the page: {type(again).__name__}: {again}",
+                  file=sys.stderr, flush=True)
+
+    def _ensure_stepper(self) -> None:
+        """Start the stepping thread again if it is not running (it should always be)."""
+        with self._stepper_lock:
+            if self._closed or self.server is None or self._stop.is_set():
+                return
+            if self._thread is not None and self._thread.is_alive():
+                return
+            self._thread = threading.Thread(target=self._supervise, name="seapot-viewer-stepper", daemon=True)
+            self._thread.start()
+        print("seapot viewer: the stepping thread had stopped; started it again", file=sys.stderr, flush=True)
+        self._note("the stepping thread had stopped; started it again")
 
     @property
     def port(self) -> int:
@@ -321,9 +437,13 @@ class ViewerApp:
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=5.0)
-        with self.run_lock:
-            if self.scene is not None:
-                self.scene.unbind()
+        # Bounded: whatever holds the run lock (a step, a restart) must not keep the server up.
+        if self.run_lock.acquire(timeout=5.0):
+            try:
+                if self.scene is not None:
+                    self.scene.unbind()
+            finally:
+                self.run_lock.release()
         if self.server is not None:
             self.server.stop()
 
@@ -427,6 +547,8 @@ class ViewerApp:
                 return 0
             world = self.env.unwrapped.world
             for _ in range(n):
+                if self._stop.is_set():
+                    break
                 with world.lock:
                     if self.schedule is not None:
                         self.schedule.apply_due(self.driver)  # scripted edits, as the headless runner does
@@ -468,33 +590,34 @@ class ViewerApp:
             return f"you: {what}"
 
     def play(self) -> None:
+        self._failures.clear()
         self.playing = True
         self._sync_play_button()
+        self._ensure_stepper()
 
     def pause(self) -> None:
         self.playing = False
         self._sync_play_button()
 
     def _loop(self) -> None:
+        """Step while playing, at `speed`; at most `MAX_STEPS_PER_TICK` steps at once, so the
+        run lock is never held for long (a page's action, or Ctrl-C, waits a tick at most).
+        A failure propagates to `_supervise`, which reports it and runs this again."""
         last = time.perf_counter()
         budget = 0.0
         while not self._stop.is_set():
             now = time.perf_counter()
-            dt, last = now - last, now
+            dt, last = min(now - last, 0.25), now
+            speed = clamp_speed(self.speed)
             if self.playing and self.driver is not None:
-                budget = min(budget + dt * self.speed, max(1.0, self.speed * 0.25))
-                n = int(budget)
+                budget = min(budget + dt * speed, max(1.0, speed * 0.25))
+                n = min(int(budget), MAX_STEPS_PER_TICK)
                 if n:
                     budget -= n
-                    try:
-                        self.step(n)
-                    except Exception as exc:  # keep the page alive; say what broke
-                        self.playing = False
-                        self.stats.last_event = f"stepping stopped: {type(exc).__name__}: {exc}"
-                        self._sync_play_button()
-                        self._refresh_gui(force=True)
+                    self.step(n)
             else:
                 budget = 0.0
+            self._show_notices()
             if self._gui_stale and time.perf_counter() - self._last_plot >= PLOT_PERIOD:
                 self._refresh_gui()  # what a throttled refresh left out
             self._stop.wait(1 / 60)
@@ -550,6 +673,7 @@ class ViewerApp:
             if self.driver is None:
                 raise WorldEditError("the agent is still being prepared; edit the house in a moment")
             world = self.env.unwrapped.world
+            x, y = _cell(world, x, y)
             with world.lock:
                 if world.inside(x, y) and not world.is_blocked(x, y):
                     problem = edit_problem(self.env, x, y, block)
@@ -570,6 +694,7 @@ class ViewerApp:
         """
         with self.run_lock:
             world = self.env.unwrapped.world
+            x, y = _cell(world, x, y)
             with world.lock:
                 edits = world.remove(x, y)
             if self.ghost is not None:
@@ -586,8 +711,12 @@ class ViewerApp:
         side); removing clears the column that was hit. The floor itself is never removed.
 
         Raises:
-            WorldEditError: the click cannot be turned into an edit (and why).
+            WorldEditError: the click cannot be turned into an edit (and why), also when the
+                ray is not one (not three finite numbers each, or no direction).
         """
+        origin, direction = _ray(origin), _ray(direction)
+        if origin is None or direction is None or not np.any(direction):
+            raise WorldEditError("that click's ray is not a ray through the house; nothing was edited")
         with self.run_lock:
             if self.driver is None:
                 raise WorldEditError("the agent is still being prepared; edit the house in a moment")
@@ -614,12 +743,132 @@ class ViewerApp:
     def _on_click(self, event, remove: bool) -> None:
         try:
             self.edit_from_ray(event.ray_origin, event.ray_direction, remove=remove)
-        except WorldEditError as exc:
+        except (WorldEditError, ValueError, TypeError) as exc:
             try:
                 event.client.add_notification("Cannot edit there", str(exc), auto_close_seconds=4.0, color="red")
             except Exception:
                 pass
             self._note(f"edit refused: {exc}")
+
+    # -- what clients send (on viser's event loop: nothing here may block) ---------------------
+    def _guard_inbox(self, server: viser.ViserServer) -> None:
+        """Check every message a client sends before viser acts on it (`web.gate.Inbox`)."""
+        from viser import _messages as vm
+
+        for key, handle in self._gui.items():
+            if isinstance(handle, (viser.GuiButtonHandle, viser.GuiCheckboxHandle, viser.GuiDropdownHandle,
+                                   viser.GuiSliderHandle)):
+                self._inputs[handle._impl.uuid] = (key, handle)
+            elif isinstance(handle, viser.CommandHandle):
+                self._commands[handle._impl.uuid] = handle
+        self._vm = vm
+        self.inbox = Inbox(server, self._accept_message,
+                           (vm.GuiUpdateMessage, vm.CommandTriggerMessage, vm.ScenePointerMessage,
+                            vm.ViewerCameraMessage))
+
+        @server.on_client_disconnect
+        def _(client) -> None:
+            for limiter in (*self._limits.values(), self._complaints):
+                limiter.forget(client.client_id)
+
+    def _accept_message(self, client_id: int, message) -> bool:
+        """Whether viser may act on `message` from `client_id`: a known input with a valid
+        value, a known command, a click with a real ray; and within the client's rate."""
+        vm = self._vm
+        if isinstance(message, vm.ViewerCameraMessage):
+            return True  # the client's own camera (viser keeps it per client)
+        if isinstance(message, vm.ScenePointerMessage):
+            if message.event_type != "click":
+                return False
+            if _ray(message.ray_origin or ()) is None or _ray(message.ray_direction or ()) is None:
+                self._complain(client_id, "refused a click whose ray is not three finite numbers")
+                return False
+            return self._within_rate(client_id, "edit")
+        if isinstance(message, vm.CommandTriggerMessage):
+            return message.uuid in self._commands and self._within_rate(client_id, "action")
+        # A GUI update that sets a value (web.gate.Inbox has let nothing else through).
+        entry = self._inputs.get(message.uuid)
+        if entry is None:
+            return False
+        key, handle = entry
+        kind = "value" if isinstance(handle, viser.GuiSliderHandle) else "action"
+        if not self._within_rate(client_id, kind):
+            self._resync(client_id, handle)
+            return False
+        sent = message.updates["value"]
+        value, problem = self._check_value(handle, sent)
+        if problem is not None:
+            label = handle.label if hasattr(handle, "label") else key
+            self._complain(client_id, f"{label} = {repr(sent)[:200]} refused: {problem}")
+        if value is None:
+            self._resync(client_id, handle)
+            return False
+        if value != sent or type(value) is not type(sent):
+            message.updates["value"] = value
+            self._resync(client_id, handle, value)
+        return True
+
+    @staticmethod
+    def _check_value(handle, value) -> tuple[object | None, str | None]:
+        """(the value to take, what was wrong with the one sent): None to take nothing."""
+        if isinstance(handle, viser.GuiButtonHandle):
+            return (True, None) if value is True else (None, "a button sends only a press")
+        if isinstance(handle, viser.GuiCheckboxHandle):
+            return (value, None) if isinstance(value, bool) else (None, "not true or false")
+        if isinstance(handle, viser.GuiDropdownHandle):
+            if isinstance(value, str) and value in handle.options:
+                return value, None
+            return None, "not one of its options"
+        if isinstance(handle, viser.GuiSliderHandle):
+            f = finite_number(value)
+            if f is None:
+                return None, "not a finite number"
+            lo, hi = float(handle.min), float(handle.max)
+            clamped = min(max(f, lo), hi)
+            clamped = int(round(clamped)) if isinstance(handle.value, int) else clamped
+            return clamped, (None if lo <= f <= hi else f"outside {lo:g}..{hi:g}; set to {clamped:g}")
+        return None, "not an input of this viewer"
+
+    def _within_rate(self, client_id: int, kind: str) -> bool:
+        """The client's bucket and the server's both have a token for this kind of message."""
+        limiter = self._limits[kind]
+        if limiter.allow(client_id):
+            if self._server_limits[kind].take():
+                return True
+            limiter.drop(client_id)
+        return False
+
+    def _complain(self, client_id: int, text: str) -> None:
+        """Say what was refused, at most one complaint per interval per client."""
+        if self._complaints.allow(client_id):
+            self._notices.append((client_id, text))
+
+    def _resync(self, client_id: int, handle, value=None) -> None:
+        """Show the sending page the value the server holds (its own widget shows what it sent)."""
+        client = self.server.get_clients().get(client_id) if self.server is not None else None
+        if client is None:
+            return
+        value = handle.value if value is None else value
+        if isinstance(handle, viser.GuiButtonHandle):
+            return
+        with contextlib.suppress(Exception):
+            client._websock_connection.queue_message(self._vm.GuiUpdateMessage(handle._impl.uuid, {"value": value}))
+
+    def _show_notices(self) -> None:
+        """The notices the message checks left (they run where nothing may block): in the event
+        log, and to the page concerned. Drops for rate are told at most once per interval."""
+        for kind, limiter in self._limits.items():
+            what = "edits" if kind == "edit" else "actions"
+            for client_id, dropped in limiter.due():
+                self._notices.append((client_id, f"too many {what} from one page: {dropped} dropped "
+                                                 f"(at most {RATES[kind][0]:g} a second)"))
+        while self._notices:
+            client_id, text = self._notices.popleft()
+            self._note(text)
+            client = self.server.get_clients().get(client_id) if self.server is not None else None
+            if client is not None:
+                with contextlib.suppress(Exception):
+                    client.add_notification("Refused", text, auto_close_seconds=5.0, color="orange")
 
     def _click_removes(self) -> bool:
         return self._gui_value("click", "drop obstacle") == "remove block"
@@ -642,6 +891,8 @@ class ViewerApp:
     def _build_gui(self) -> None:
         gui = self.server.gui
         g = self._gui
+        if self.exposed:
+            g["exposure"] = gui.add_markdown(self.exposure_markdown())
         g["status"] = gui.add_markdown("*Preparing the agent...*")
         tabs = gui.add_tab_group()
         g["tabs"] = tabs
@@ -748,7 +999,7 @@ class ViewerApp:
 
         @g["speed"].on_update
         def _(_) -> None:
-            self.speed = float(g["speed"].value)
+            self.speed = g["speed"].value  # clamped (and checked before: _check_value)
 
         @g["pause_on_change"].on_update
         def _(_) -> None:
@@ -756,15 +1007,18 @@ class ViewerApp:
 
         @g["apply"].on_click
         def _(_) -> None:
+            label, title = g["scenario"].value, g["method"].value
+            if label not in self._choices or title not in self._method_titles:  # the menus' own options only
+                self._note(f"refused: scenario {label!r} / method {title!r} is not on the menu")
+                return
             params = {"n": int(g["n"].value), "active_epsilon": float(g["active_epsilon"].value)}
             try:
-                scenario = self.scenario if self._label(self.scenario) == g["scenario"].value else \
-                    resolve_scenario(self._choices[g["scenario"].value])
+                scenario = self.scenario if self._label(self.scenario) == label else \
+                    resolve_scenario(self._choices[label])
             except ConfigError as exc:
                 self._note(f"cannot load the scenario: {exc}")
                 return
-            method = self._method_titles.get(g["method"].value, g["method"].value)
-            self._restart_from_gui(scenario, method, params, bool(g["compare"].value))
+            self._restart_from_gui(scenario, self._method_titles[title], params, bool(g["compare"].value))
 
         for key in LayerToggles.__dataclass_fields__:
             handle = g[f"layer_{key}"]
@@ -819,10 +1073,16 @@ class ViewerApp:
         return f"file: {Path(scenario.name).name}" if scenario.name.endswith(".toml") else scenario.name
 
     def _restart_from_gui(self, scenario, method, params, compare=None) -> None:
+        if not self._restarting.acquire(blocking=False):  # pages asking again meanwhile are told so
+            self._note("a restart is already under way; wait for it")
+            return
         try:
             self.restart(scenario, method, params, compare)
         except ConfigError as exc:
             self._note(f"cannot restart: {exc}")
+        finally:
+            self._restarting.release()
+        self._ensure_stepper()
 
     def _sync_setup_gui(self) -> None:
         """After a restart: the reward plot's series and the n slider's range fit the new run."""
@@ -850,19 +1110,20 @@ class ViewerApp:
     def status_markdown(self) -> str:
         """The status above the tabs."""
         s = self.stats
+        title = md_escape(self.scenario.title)  # a scenario file's words, a method's name: text, not Markdown
         if self.driver is None:
-            return (f"**{self.scenario.title}**  \n*Preparing the agent (the first start compiles numba kernels)...*"
-                    + (f"  \n{s.last_event}" if s.last_event != "-" else ""))
+            return (f"**{title}**  \n*Preparing the agent (the first start compiles numba kernels)...*"
+                    + (f"  \n{md_escape(s.last_event)}" if s.last_event != "-" else ""))
         mode = getattr(self.agent, "mode", "-")
         ghost = ""
         if self.ghost is not None:
-            ghost = (f"  \nghost: {method_title(self.ghost.method)} · episode {self.ghost.driver.episode} · "
+            ghost = (f"  \nghost: {md_escape(method_title(self.ghost.method))} · episode {self.ghost.driver.episode} · "
                      f"reward {self.ghost.driver.total_reward:.0f}")
         return (
-            f"**{self.scenario.title}**  \n"
-            f"{self._title_of(self.method)} · episode **{s.episode}** · step **{s.step}** · "
+            f"**{title}**  \n"
+            f"{md_escape(self._title_of(self.method))} · episode **{s.episode}** · step **{s.step}** · "
             f"reward **{s.reward:.0f}**  \n"
-            f"mode **{explain_mode(mode)}**  \n"
+            f"mode **{md_escape(explain_mode(mode))}**  \n"
             f"{self.readout.numbers()}{ghost}"
         )
 
@@ -955,6 +1216,35 @@ class ViewerApp:
 
 # uPlot tick increments: whole numbers only (episodes and visits are counted, not measured).
 INTEGER_INCRS = tuple(float(m * 10 ** e) for e in range(7) for m in (1, 2, 5))
+
+
+def _cell(world, x, y) -> tuple[int, int]:
+    """(x, y) as a floor cell of `world`: whole numbers inside the house.
+
+    Raises:
+        WorldEditError: not whole numbers (a float, a bool, a string), or outside the house.
+    """
+    if not all(isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_)) for v in (x, y)):
+        raise WorldEditError(f"({repr(x)[:40]}, {repr(y)[:40]}) is not a cell of the house (cells are whole numbers)")
+    x, y = int(x), int(y)
+    if not world.inside(x, y):
+        raise WorldEditError(f"({x}, {y}) is outside the house (x 0..{world.width - 1}, y 0..{world.depth - 1})")
+    return x, y
+
+
+def _ray(vector) -> np.ndarray | None:
+    """A click's ray origin or direction as three floats, or None when it is not three
+    finite numbers within `RAY_LIMIT`."""
+    try:
+        values = list(vector)
+    except TypeError:
+        return None
+    if len(values) != 3:
+        return None
+    numbers = [finite_number(v) for v in values]
+    if any(v is None or abs(v) > RAY_LIMIT for v in numbers):
+        return None
+    return np.array(numbers, np.float64)
 
 
 def _n_states(env) -> int:

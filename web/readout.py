@@ -25,6 +25,7 @@ from seapot.events import (
     StepTaken,
     SubspaceExtracted,
 )
+from web.safety import md_escape
 
 LOG_LENGTH = 20
 
@@ -51,7 +52,9 @@ class LogLine:
     text: str
 
     def markdown(self) -> str:
-        text = self.text.replace("|", "/")
+        # Events name states and methods, notes quote what a client sent or a file said: all
+        # are text, never Markdown or HTML (web.safety).
+        text = md_escape(self.text)
         if self.kind == "change_detected":
             text = f"**{text}**"
         return f"| {self.episode} | {self.step} | {text} |"
