@@ -729,9 +729,9 @@ def test_serve_with_set_starts_the_viewer_with_those_settings(monkeypatch, capsy
 
     real_start = web.app.ViewerApp.start
 
-    def start(self, host="127.0.0.1", port=8080, wait=True):
+    def start(self, host="127.0.0.1", port=8080, wait=True, **kwargs):
         made.append(self)
-        return real_start(self, host, port, wait)
+        return real_start(self, host, port, wait, **kwargs)
 
     def sleep(_):
         made[0].wait_ready()

@@ -23,7 +23,8 @@ from dataclasses import dataclass
 # any ASCII punctuation be escaped so; only these can start a construct inside a line).
 _HTML = {"&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;", "'": "&#39;"}
 _MARKDOWN = set("\\`*_[]|~#!$")
-_LINE_START = re.compile(r"^(\d+)([.)])|^([-+=])")
+# At the start of a line: "1. " or "1) " (an ordered list), "- ", "+ " (a list), "---", "===" (a rule, a heading).
+_LINE_START = re.compile(r"^(\d{1,9})([.)])(?=\s|$)|^([-+=])(?=\s|[-+=\s]*$)")
 
 
 def md_escape(text: object, limit: int = 500) -> str:

@@ -3,6 +3,12 @@
 Settings of the scenario are changed as `seapot run` changes them, with `--set key=value`
 (e.g. `--set agent.n=4 --set agent.active_epsilon=0.05`), checked by the scenario loader; a
 value it refuses is one line and exit status 2.
+
+Anyone who can open the page can edit the house. On this machine only (the default host) no
+token is asked; with `--host` any other address a token is required, printed in the address
+(`http://host:port/?token=...`, as Jupyter does), unless `--no-token`; either way a warning
+says who can reach it. Websockets from pages of other sites are refused (`--allow-origin` adds
+one). docs/security.md says more.
 """
 
 from __future__ import annotations
@@ -55,7 +61,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="a scenario file (.toml), a built-in scenario (household, household-nav, taxi, "
                              "minecraft), a voxelhome env id or a house name (default: household)")
     parser.add_argument("--host", default="127.0.0.1",
-                        help="address to listen on (default 127.0.0.1; 0.0.0.0 exposes the viewer to the network)")
+                        help="address to listen on (default 127.0.0.1; 0.0.0.0 exposes the viewer to the network, "
+                             "with a token in its address)")
+    parser.add_argument("--token", default=None,
+                        help="the token the page's address must carry (default: a fresh one when --host is not "
+                             "this machine only, none on 127.0.0.1)")
+    parser.add_argument("--no-token", action="store_true",
+                        help="no token even when other machines can reach the viewer: anyone who can reach it "
+                             "can edit (only on a network you trust)")
+    parser.add_argument("--allow-origin", dest="origins", action="append", default=[], metavar="ORIGIN",
+                        help="also accept the websocket from pages of this origin, e.g. https://viewer.example.org "
+                             "behind a proxy (repeatable; the server's own addresses are always accepted)")
     parser.add_argument("--port", type=_port, default=8080, help="port (default 8080; 0 picks a free one)")
     parser.add_argument("--method", default=None, help="the method to start with (default: the scenario's)")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
@@ -79,8 +95,14 @@ def run(args: argparse.Namespace) -> int:
     from web.methods import method_names
     from web.scenarios import resolve_scenario
 
+    from web.gate import AUTO, is_loopback
+
     if args.gone:
         raise ConfigError(args.gone)
+    if args.token is not None and args.no_token:
+        raise ConfigError("--token and --no-token contradict each other; give one")
+    if args.token is not None and not args.token.strip():
+        raise ConfigError("--token needs a value (or --no-token for none)")
     check_speed(args.speed)
     scenario = resolve_scenario(args.scenario, method=args.method, overrides=args.overrides)
     if scenario.method not in method_names():
@@ -89,10 +111,20 @@ def run(args: argparse.Namespace) -> int:
         print(f"warning: {w}", file=sys.stderr)
     app = ViewerApp(scenario, shadows=not args.no_shadows, speed=args.speed, playing=not args.paused,
                     compare=args.compare)
-    url = app.start(args.host, args.port, wait=False)  # the page is up; the agent is prepared behind it
+    token = None if args.no_token else (args.token.strip() if args.token is not None else AUTO)
+    # The page is up; the agent is prepared behind it.
+    url = app.start(args.host, args.port, wait=False, token=token, origins=tuple(args.origins))
     signal.signal(signal.SIGTERM, _interrupt)  # `kill` stops it as cleanly as Ctrl-C
-    where = f"  (listening on all interfaces; on this machine http://127.0.0.1:{app.port})" \
+    query = f"/?token={app.token}" if app.token else ""
+    where = f"  (listening on all interfaces; on this machine http://127.0.0.1:{app.port}{query})" \
         if args.host in ("0.0.0.0", "::", "") else ""
+    if not is_loopback(args.host):
+        if app.token:
+            print(f"warning: --host {args.host}: other machines can reach this viewer; anyone with its address "
+                  f"(it holds the token) can watch and edit the house", file=sys.stderr, flush=True)
+        else:
+            print(f"warning: --host {args.host} --no-token: anyone who can reach port {app.port} can watch and "
+                  f"edit the house", file=sys.stderr, flush=True)
     print(f"seapot viewer: {url}{where}  ({scenario.title}; Ctrl-C to stop)", flush=True)
     try:
         app.wait_ready()
