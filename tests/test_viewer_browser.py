@@ -444,3 +444,54 @@ def test_agent_view_layer_from_the_page_and_a_click_on_the_agent_is_refused(brow
     assert app.env.unwrapped.world.revision == revision  # nothing was edited
     assert page.errors == []
     page.close()
+
+
+# -- issue 21: safe to serve -------------------------------------------------------------------------
+
+
+def test_a_script_sent_as_a_menu_value_does_not_run_and_shows_as_text(browser, app):
+    """A script speaking the websocket sets the Method menu to HTML and presses Apply (the
+    audit's injection): the value is refused and quoted into every page's event log as text,
+    and Apply restarts with the menu's own value."""
+    from test_viewer_security import PAYLOAD, Hostile
+
+    page = open_page(browser, f"http://127.0.0.1:{app.port}")
+    title = page.title()
+    hostile = Hostile(app.port)
+    try:
+        wait_until(lambda: len(app.server.get_clients()) >= 2, what="the script to connect")
+        hostile.set(app._gui["method"], PAYLOAD)
+        try:
+            page.get_by_text("refused: not one of its options").first.wait_for(state="visible", timeout=5_000)
+            shown = page.get_by_text('<iframe srcdoc="<script>parent.window.__pwned=1').first.is_visible()
+        except playwright_api.TimeoutError:
+            shown = False
+        driver = app.driver
+        hostile.press(app._gui["apply"])
+        wait_until(lambda: app.driver is not driver or "cannot restart" in app.stats.last_event, timeout=60,
+                   what="the restart, or its refusal")
+        page.wait_for_timeout(1500)  # time for an injected iframe's script to run
+        assert page.evaluate("() => window.__pwned") is None and page.title() == title
+        assert page.locator("iframe").count() == 0
+        assert shown, "the refused value was not shown as text in the event log"
+        assert page.errors == []
+    finally:
+        hostile.close()
+        page.close()
+
+
+def test_a_page_needs_the_token_and_says_others_can_edit(browser):
+    a = ViewerApp(resolve_scenario("taxi"), shadows=False, playing=False)
+    url = a.start(host="0.0.0.0", port=0)
+    try:
+        page = browser.new_page(viewport=VIEWPORT)
+        reply = page.goto(f"http://127.0.0.1:{a.port}/")
+        assert reply.status == 403 and "needs its token" in page.content()
+        page.close()
+        page = open_page(browser, f"http://127.0.0.1:{a.port}/?token={a.token}")  # the websocket gets in too
+        assert url.endswith(f"/?token={a.token}")
+        assert page.get_by_text("anyone with the link can edit").first.is_visible()
+        assert page.errors == []
+        page.close()
+    finally:
+        a.close()
