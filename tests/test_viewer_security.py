@@ -40,6 +40,7 @@ class Hostile:
         self.ws = connect(url, origin=origin, subprotocols=[f"viser-v{viser.__version__}"],
                           additional_headers=headers, max_size=None, open_timeout=10)
         self.received = 0
+        self.messages: list[dict] = []  # what the server sent, decoded (without binary buffers)
         threading.Thread(target=self._drain, daemon=True).start()
         # viser counts a client as connected once it has reported its camera.
         self.send(vm.ViewerCameraMessage(wxyz=(1.0, 0.0, 0.0, 0.0), position=(5.0, -20.0, 20.0), fov=1.0,
@@ -47,11 +48,38 @@ class Hostile:
                                          look_at=(5.0, -5.0, 0.0), up_direction=(0.0, 0.0, 1.0)))
 
     def _drain(self) -> None:
+        import zstandard
+
         try:
-            for _ in self.ws:
+            for raw in self.ws:
                 self.received += 1
+                # viser's frame: decompressed and compressed sizes, zstd'd msgpack, then buffers.
+                size, compressed = int.from_bytes(raw[:8], "little"), int.from_bytes(raw[8:16], "little")
+                inner = zstandard.ZstdDecompressor().decompress(raw[16 : 16 + compressed], max_output_size=size)
+                self.messages.extend(msgspec.msgpack.decode(inner)["messages"])
         except Exception:
             pass
+
+    def uuid_of(self, label: str, timeout: float = 30.0) -> str:
+        """The uuid of the GUI element labelled `label`, from what the server sent."""
+        deadline = time.time() + timeout
+        while time.time() < deadline:
+            for m in list(self.messages):
+                if isinstance(m.get("props"), dict) and m["props"].get("label") == label and "uuid" in m:
+                    return m["uuid"]
+            time.sleep(0.05)
+        raise AssertionError(f"the server sent no GUI element labelled {label!r}")
+
+    def wait_for(self, pattern: str, timeout: float = 30.0) -> None:
+        """Until something the server sent matches the regular expression `pattern`."""
+        import re
+
+        deadline = time.time() + timeout
+        while time.time() < deadline:
+            if any(re.search(pattern, str(m)) for m in list(self.messages)):
+                return
+            time.sleep(0.05)
+        raise AssertionError(f"the server sent nothing matching {pattern!r}")
 
     def send(self, message) -> None:
         self.ws.send(msgspec.msgpack.encode(message.as_serializable_dict()))
@@ -463,3 +491,36 @@ def test_close_returns_promptly_even_at_an_absurd_speed():
         assert not closer.is_alive() and time.time() - t0 < 8.0
         assert not app._thread.is_alive()
     assert np.isfinite(app.speed) and app.speed == SPEED_RANGE[1]
+
+
+def test_ctrl_c_stops_seapot_serve_after_a_client_asked_for_an_absurd_speed():
+    import os
+    import re
+    import signal
+    import subprocess
+    import sys
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    env = {**os.environ, "PYTHONPATH": root + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    code = "import sys; from seapot import cli; sys.exit(cli.main(sys.argv[1:]))"
+    proc = subprocess.Popen([sys.executable, "-c", code, "serve", "taxi", "--port", "0", "--speed", "200"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=root)
+    try:
+        line = proc.stdout.readline()
+        port = int(re.search(r"http://127\.0\.0\.1:(\d+)", line).group(1))
+        hostile = Hostile(port)
+        hostile.send(vm.GuiUpdateMessage(hostile.uuid_of("Steps / s"), {"value": 1e300}))
+        try:
+            hostile.wait_for(r"step \*\*[1-9]", timeout=20)  # the status line: the agent is stepping
+            stepping = True
+        except AssertionError:  # (a stepping thread stuck in one endless tick never says so)
+            stepping = False
+        time.sleep(0.5)
+        hostile.close()
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=20) == 0
+        assert stepping
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
