@@ -71,6 +71,7 @@ MAX_STEPS_PER_TICK = SPEED_RANGE[1] // 4  # the stepping loop never takes more a
 # The whole server takes at most SERVER_RATE_FACTOR times that from all clients together.
 RATES = {"edit": (4.0, 8), "action": (10.0, 20), "value": (30.0, 60)}
 SERVER_RATE_FACTOR = 4
+RESTART_COST = 10  # a restart (Reset, Apply) costs this many actions: at most one a second, sustained
 NOTICE_INTERVAL = 3.0  # seconds between notices to one client about what it sent
 STEPPER_FAILURES = (3, 10.0)  # this many failures of the stepping thread within this many seconds pause the run
 RAY_LIMIT = 1e6  # a click's ray: coordinates beyond this are not the house's space
@@ -792,7 +793,7 @@ class ViewerApp:
             return False
         key, handle = entry
         kind = "value" if isinstance(handle, viser.GuiSliderHandle) else "action"
-        if not self._within_rate(client_id, kind):
+        if not self._within_rate(client_id, kind, RESTART_COST if key in ("reset", "apply") else 1):
             self._resync(client_id, handle)
             return False
         sent = message.updates["value"]
@@ -829,11 +830,11 @@ class ViewerApp:
             return clamped, (None if lo <= f <= hi else f"outside {lo:g}..{hi:g}; set to {clamped:g}")
         return None, "not an input of this viewer"
 
-    def _within_rate(self, client_id: int, kind: str) -> bool:
-        """The client's bucket and the server's both have a token for this kind of message."""
+    def _within_rate(self, client_id: int, kind: str, cost: float = 1.0) -> bool:
+        """The client's bucket and the server's both have `cost` tokens for this kind of message."""
         limiter = self._limits[kind]
-        if limiter.allow(client_id):
-            if self._server_limits[kind].take():
+        if limiter.allow(client_id, cost):
+            if self._server_limits[kind].take(cost):
                 return True
             limiter.drop(client_id)
         return False
