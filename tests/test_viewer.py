@@ -704,6 +704,9 @@ def test_agent_hit_is_where_the_ray_enters_the_body():
     (["--speed", "500"], "--speed 500 is not a speed the viewer runs at (1..200 steps per second)"),
     (["--n", "9"], "--n is gone: use --set agent.n=9"),
     (["--epsilon", "0.1"], "--epsilon is gone: use --set agent.active_epsilon=0.1"),
+    (["--speed", "nan"], "--speed nan is not a speed the viewer runs at"),
+    (["--allow-origin", "evil.example"], "'evil.example' is not an origin"),
+    (["--token", "t", "--no-token"], "--token and --no-token contradict each other"),
 ])
 def test_serve_refuses_a_bad_value_in_one_line_with_exit_2(args, says, capsys, monkeypatch):
     def stop(_):  # a viewer that started anyway stops at once (and the test fails on the exit code)

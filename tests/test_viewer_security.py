@@ -524,3 +524,15 @@ def test_ctrl_c_stops_seapot_serve_after_a_client_asked_for_an_absurd_speed():
         if proc.poll() is None:
             proc.kill()
             proc.wait()
+
+
+def test_the_viewer_refuses_to_start_unguarded_when_viser_starts_its_server_otherwise(monkeypatch):
+    import websockets.asyncio.server
+
+    import web.gate
+
+    monkeypatch.setattr(web.gate, "_GuardedServe", websockets.asyncio.server.serve)  # as if viser bypassed it
+    a = ViewerApp(resolve_scenario("taxi"), shadows=False, playing=False, warm=False)
+    with pytest.raises(RuntimeError, match="cannot check origins and tokens"):
+        a.start(port=0)
+    assert a.server is None

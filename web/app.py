@@ -12,6 +12,13 @@ is walked through the voxel grid (`web.raycast`), and the edit reaches every con
 because the scene is the server's, not a client's. Edits that would make the task impossible
 are refused with the reason (`web.checks`).
 
+Served to others (docs/security.md): connections are checked at the handshake (an Origin
+allow-list; a token off loopback, `web.gate`), and every message a client sends is checked on
+viser's event loop before viser acts on it (`_accept_message`): only values, each fitting its
+widget, within per-client rate limits (`web.safety`); what is refused is said in the event
+log, where every string is escaped. The stepping thread runs under `_supervise`: a failure is
+printed, logged and the loop runs again; one tick takes at most `MAX_STEPS_PER_TICK` steps.
+
 The control panel has a status (episode, step, reward, the agent's mode explained, and the
 numbers behind selective exploration, `web.readout`) above three tabs:
 
