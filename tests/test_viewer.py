@@ -704,6 +704,9 @@ def test_agent_hit_is_where_the_ray_enters_the_body():
     (["--speed", "500"], "--speed 500 is not a speed the viewer runs at (1..200 steps per second)"),
     (["--n", "9"], "--n is gone: use --set agent.n=9"),
     (["--epsilon", "0.1"], "--epsilon is gone: use --set agent.active_epsilon=0.1"),
+    (["--speed", "nan"], "--speed nan is not a speed the viewer runs at"),
+    (["--allow-origin", "evil.example"], "'evil.example' is not an origin"),
+    (["--token", "t", "--no-token"], "--token and --no-token contradict each other"),
 ])
 def test_serve_refuses_a_bad_value_in_one_line_with_exit_2(args, says, capsys, monkeypatch):
     def stop(_):  # a viewer that started anyway stops at once (and the test fails on the exit code)
@@ -729,9 +732,9 @@ def test_serve_with_set_starts_the_viewer_with_those_settings(monkeypatch, capsy
 
     real_start = web.app.ViewerApp.start
 
-    def start(self, host="127.0.0.1", port=8080, wait=True):
+    def start(self, host="127.0.0.1", port=8080, wait=True, **kwargs):
         made.append(self)
-        return real_start(self, host, port, wait)
+        return real_start(self, host, port, wait, **kwargs)
 
     def sleep(_):
         made[0].wait_ready()
@@ -773,6 +776,7 @@ def test_a_port_refused_for_lack_of_permission_is_not_called_taken(monkeypatch):
 
 
 def test_host_0000_gives_this_machines_address_and_the_page_answers_there():
+    import urllib.error
     import urllib.request
 
     from web.app import page_address, public_address
@@ -782,9 +786,13 @@ def test_host_0000_gives_this_machines_address_and_the_page_answers_there():
     assert page_address("127.0.0.1", 8080) == "http://127.0.0.1:8080"
     with ViewerApp(resolve_scenario("taxi"), shadows=False, playing=False) as app:
         url = app.start(host="0.0.0.0", port=0)
-        assert url == f"http://{ip}:{app.port}" and not url.startswith("http://0.0.0.0")
+        # Reachable from other machines: the address holds a token (web.gate), as Jupyter's does.
+        assert url == f"http://{ip}:{app.port}/?token={app.token}" and len(app.token) == 32
         with urllib.request.urlopen(url, timeout=10) as reply:
             assert reply.status == 200
+        with pytest.raises(urllib.error.HTTPError) as refused:
+            urllib.request.urlopen(f"http://{ip}:{app.port}/", timeout=10)
+        assert refused.value.code == 403
 
 
 # -- start-up: the page before the agent, numba kernels warmed before the first step ---------------
