@@ -11,7 +11,7 @@ format name and version, so a file that is not one fails with a message instead 
 error deep inside an agent. Loading bounds the file before it is read: a regular file only,
 each member's declared size and .npy header (dtype, shape) checked before it is decompressed,
 then its values (finite, indices in range) and, given the env's sizes, its shape
-(docs/security-inputs.md).
+(docs/security.md).
 """
 
 from __future__ import annotations
@@ -297,7 +297,7 @@ class SourceKnowledge:
             raise ArtifactError(f"{path}: member 'q' holds NaN or +inf (only -inf, a pair never tried, is allowed)")
 
 
-# Limits of a source-knowledge file (docs/security-inputs.md). The largest scenario world
+# Limits of a source-knowledge file (docs/security.md). The largest scenario world
 # (2,000,000 states, 5 actions, 3 outcomes a pair) gives about 1 GB of arrays uncompressed.
 MAX_FILE_BYTES = 2**31  # the .npz on disk
 MAX_UNCOMPRESSED_BYTES = 2**31  # the declared sizes of all members together

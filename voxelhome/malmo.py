@@ -20,7 +20,7 @@ RewardForSendingCommand) become the terminal cells of `Mission.task()`, the task
 kind, also kept in `Mission.warnings`; a file that cannot be imported raises one `MalmoError`
 line naming it (with the notes collected before the problem). docs/malmo.md has the full list.
 
-Input bounds (docs/security-inputs.md): only a regular file of at most MAX_MISSION_BYTES is
+Input bounds (docs/security.md): only a regular file of at most MAX_MISSION_BYTES is
 read, its size checked by `fstat` before a byte is read (a FIFO or device is refused at once);
 a document type declaration (DTD: entities, attribute defaults) is refused outright, as are
 more than MAX_ELEMENTS elements; a number attribute is refused by its length before `int()` or

@@ -2,7 +2,7 @@
 
 The loader calls `check_budget(scenario)` last, so `seapot validate` and `seapot run` refuse the
 same files: those `seapot run --quick` could not finish in bounded time and memory. Each check
-has a cost model stated with its limit (docs/security-inputs.md):
+has a cost model stated with its limit (docs/security.md):
 
 - episodes and agent steps of a quick run (every episode counted at its step limit), R-MAX
   source learning included;

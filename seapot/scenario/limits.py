@@ -7,7 +7,7 @@ reading at most limit + 1 bytes. The limits a run must stay within (`QUICK_*`, p
 steps, detector run caps) are checked by the loader, which `seapot validate` and `seapot run`
 share, so a file `validate` passes is one `run --quick` can finish in bounded time and memory.
 `terminal_safe` makes user strings (titles, names) harmless on a terminal, and `one_line`
-makes any message one line of bounded length. docs/security-inputs.md lists them all.
+makes any message one line of bounded length. docs/security.md lists them all.
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@ against its landmarks, edits and events against its cells, and the whole is simu
 and target edits, then every scripted event in time order on a copy of the target) before a
 run could meet a problem. Last, `seapot.scenario.budget.check_budget` refuses what `seapot run
 --quick` could not finish in bounded time and memory; `validate` and `run` both load through
-here, so the limits (seapot.scenario.limits, docs/security-inputs.md) are one definition. The
+here, so the limits (seapot.scenario.limits, docs/security.md) are one definition. The
 format itself is documented in docs/scenarios.md.
 """
 
