@@ -232,3 +232,23 @@ def test_default_quick_source_learning_is_shortened_to_fit_the_step_budget(tmp_p
     given = _file(tmp_path, name="given.toml", **long, **{r"^quick = .*": "quick = { runs = 2, episodes = 5, "
                                                                           "learn_episodes = 200 }"})
     _refused(capsys, given, "run.quick", "200 R-MAX source episodes")  # asked for: refused, not shortened
+
+
+def test_serve_prints_a_title_with_escape_sequences_escaped(tmp_path, capsys, monkeypatch):
+    import web.app
+
+    path = _file(tmp_path, **{r"^title = .*": ESC})
+
+    def start(self, host="127.0.0.1", port=8080, wait=True, **kwargs):
+        return f"http://{host}:{port}"
+
+    def sleep(_):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(web.app.ViewerApp, "start", start)
+    monkeypatch.setattr(web.app.ViewerApp, "wait_ready", lambda self: None)
+    monkeypatch.setattr("time.sleep", sleep)
+    assert main(["serve", str(path), "--port", "0", "--paused"]) == 0
+    captured = capsys.readouterr()
+    assert "seapot viewer: http://127.0.0.1:0" in captured.out
+    assert "\x1b" not in captured.out + captured.err and "\\x1b[31mred" in captured.out  # was: raw

@@ -18,6 +18,8 @@ import signal
 import sys
 import time
 
+from seapot.scenario.limits import terminal_safe
+
 NAME = "serve"
 HELP = "start the live 3D viewer in the browser (viser) on a scenario"
 SPEED_RANGE = (1, 200)  # web.app.SPEED_RANGE (not imported here: `seapot --help` stays light)
@@ -108,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
     if scenario.method not in method_names():
         get_method(scenario.method)  # the registry's error: names the methods, suggests the closest
     for w in scenario.file.warnings:
-        print(f"warning: {w}", file=sys.stderr)
+        print(f"warning: {terminal_safe(w)}", file=sys.stderr)
     app = ViewerApp(scenario, shadows=not args.no_shadows, speed=args.speed, playing=not args.paused,
                     compare=args.compare)
     token = None if args.no_token else (args.token.strip() if args.token is not None else AUTO)
@@ -125,7 +127,7 @@ def run(args: argparse.Namespace) -> int:
         else:
             print(f"warning: --host {args.host} --no-token: anyone who can reach port {app.port} can watch and "
                   f"edit the house", file=sys.stderr, flush=True)
-    print(f"seapot viewer: {url}{where}  ({scenario.title}; Ctrl-C to stop)", flush=True)
+    print(f"seapot viewer: {url}{where}  ({terminal_safe(scenario.title)}; Ctrl-C to stop)", flush=True)
     try:
         app.wait_ready()
         while True:
