@@ -332,3 +332,39 @@ def test_broken_files_name_the_file_and_the_problem(tmp_path, text, message):
             warnings.simplefilter("ignore", MalmoImportWarning)
             load_mission(path)
     assert "broken.xml" in str(info.value)
+
+
+def test_no_importer_module_is_over_350_lines():
+    """voxelhome/malmo/ stays split by concept (docs/malmo.md, Code layout): no module grows back."""
+    import ast
+
+    import voxelhome.malmo
+
+    package = Path(voxelhome.malmo.__file__).parent
+    modules = sorted(package.glob("*.py"))
+    assert len(modules) >= 10
+    for module in modules:
+        text = module.read_text()
+        assert len(text.splitlines()) <= 350, f"{module.name}: {len(text.splitlines())} lines"
+        assert ast.get_docstring(ast.parse(text)), f"{module.name}: no module docstring"
+
+
+def test_the_package_keeps_the_single_module_names():
+    import voxelhome.malmo as malmo
+
+    assert malmo.__all__ == ["BLOCK_NAMES", "ITEM_NAMES", "MAX_SIDE", "InventoryItem", "MalmoImportWarning",
+                             "Mission", "MissionEnd", "line_points", "load_mission", "read_inventory"]
+    for name in [*malmo.__all__, "MAX_MISSION_BYTES", "MAX_ELEMENTS", "WORLD_LIMIT", "BUILD_HEIGHT",
+                 "MAX_MAZE_CELLS", "MARKER_MAX_CELLS", "DEFAULT_FLAT", "UNMODELLED_HAZARDS", "MAX_INT_CHARS",
+                 "MAX_DECIMAL_CHARS", "_reachable", "_Canvas", "_Line", "_Sphere"]:
+        assert hasattr(malmo, name), name
+
+
+def test_max_side_set_on_the_package_is_the_limit(monkeypatch):
+    import voxelhome.malmo as malmo
+
+    monkeypatch.setattr(malmo, "MAX_SIDE", 5)  # benchmarks/malmo_floor.py raises it this way
+    with pytest.raises(MalmoError, match="up to 5 per side"):
+        malmo.load_mission(MISSIONS / "cliff_walking_1.xml")
+    with pytest.raises(MalmoError, match=r"0\.\.5"):
+        malmo.load_mission(MISSIONS / "cliff_walking_1.xml", margin=6)
