@@ -377,7 +377,7 @@ def test_an_injected_factory_makes_the_agent_and_its_change_probability_is_plott
         app.step(12)  # turning on the spot (a turn slips 20% of the time): the four states come back
         assert made[0][0] == "probe" and made[0][1]["n"] == 3
         state = app.driver.state
-        series = list(app._history[state])
+        series = list(app.record.history[state])
         assert len(series) >= 2 and [v for v, _, _ in series] == list(range(len(series)))
         assert all(p == 0.25 for _, _, p in series)
         readings = [r for _, r, _ in series[1:]]
@@ -420,7 +420,7 @@ def test_server_stops_cleanly_and_frees_its_port():
     assert url.endswith(f":{port}")
     app.close()
     check_port_free("127.0.0.1", port)
-    assert not app._thread.is_alive()
+    assert not app.runner.thread.is_alive()
     app.close()  # idempotent
 
 
@@ -463,7 +463,7 @@ def test_a_scenario_file_runs_its_target_world_source_and_scripted_edits(tmp_pat
         assert len(scripted) == 1 and scripted[0].describe() == "scripted: add obstacle at (6, 6)"
         app.step(30)
         assert any(e.kind == "change_detected" for e in app.events)  # it meets (0, 6)
-        assert any(label.endswith("03_household_blocked_doorway.toml") for label in app._choices)
+        assert any(label.endswith("03_household_blocked_doorway.toml") for label in app.panel.choices)
 
 
 def test_scenario_names_resolve_and_unknown_ones_say_what_is_accepted():
@@ -571,7 +571,7 @@ def _seapot_meets_an_obstacle(app, limit=80):
 def test_pause_on_change_detected_stops_the_run_at_the_detection():
     with ViewerApp(resolve_scenario("household"), shadows=False, playing=False) as app:
         app.start(port=0)
-        app._gui["pause_on_change"].value = True  # as the checkbox does (its callback)
+        app.panel.gui["pause_on_change"].value = True  # as the checkbox does (its callback)
         app.pause_on_change = True
         _seapot_meets_an_obstacle(app)
         app.play()
@@ -579,7 +579,7 @@ def test_pause_on_change_detected_stops_the_run_at_the_detection():
         assert taken < 200 and not app.playing
         change = [e for e in app.events if e.kind == "change_detected"][-1]
         assert app.driver.t == change.step  # stopped right after the step that detected it
-        assert "change detected" in app._gui["log"].content
+        assert "change detected" in app.panel.gui["log"].content
 
 
 def test_without_pause_on_change_the_run_goes_on():
@@ -594,14 +594,14 @@ def test_without_pause_on_change_the_run_goes_on():
 def test_method_menu_lists_titles_and_apply_restarts_with_the_method_they_name():
     with ViewerApp(resolve_scenario("household-nav"), shadows=False, playing=False) as app:
         app.start(port=0)
-        options = app._gui["method"].options
+        options = app.panel.gui["method"].options
         assert "SEAPoT (selective exploration)" in options and "R-MAX, no transfer" in options
-        assert "seapot" not in options and app._gui["method"].value == "SEAPoT (selective exploration)"
-        status = app._gui["status"].content
+        assert "seapot" not in options and app.panel.gui["method"].value == "SEAPoT (selective exploration)"
+        status = app.panel.gui["status"].content
         assert "mode **source: following the source policy" in status  # the mode, explained
         assert "no sub-space yet" in status and "exploration steps" in status  # the live numbers
-        app._gui["method"].value = "R-MAX, no transfer"
-        app._restart_from_gui(app.scenario, app._method_titles[app._gui["method"].value], {})
+        app.panel.gui["method"].value = "R-MAX, no transfer"
+        app.panel.restart_from_gui(app.scenario, app.panel.method_titles[app.panel.gui["method"].value], {})
         assert app.method == "rmax"
         assert "R-MAX, no transfer" in app.status_markdown()
 
@@ -614,10 +614,10 @@ def test_reset_clears_the_reward_curve():
         app.start(port=0)
         while not app.stats.episode_rewards:
             app.step(20)
-        app._refresh_gui(force=True)
-        assert len(app._gui["reward_plot"].data[0]) >= 1
+        app.display.refresh(force=True)
+        assert len(app.panel.gui["reward_plot"].data[0]) >= 1
         app.restart()
-        assert [len(a) for a in app._gui["reward_plot"].data] == [0, 0]
+        assert [len(a) for a in app.panel.gui["reward_plot"].data] == [0, 0]
 
 
 def test_reward_axis_has_room_for_the_minus_sign_and_episode_ticks_are_whole():
@@ -625,10 +625,10 @@ def test_reward_axis_has_room_for_the_minus_sign_and_episode_ticks_are_whole():
 
     with ViewerApp(resolve_scenario("household-nav"), shadows=False, playing=False) as app:
         app.start(port=0)
-        x_axis, y_axis = app._gui["reward_plot"].axes
+        x_axis, y_axis = app.panel.gui["reward_plot"].axes
         assert all(float(i).is_integer() and i >= 1 for i in x_axis["incrs"]) and x_axis["incrs"] == INTEGER_INCRS
         assert y_axis["size"] >= 60  # "-1,000" in the axis font needs about 45 px beside the ticks
-        assert app._gui["change_plot"].axes[0]["incrs"] == INTEGER_INCRS
+        assert app.panel.gui["change_plot"].axes[0]["incrs"] == INTEGER_INCRS
 
 
 def test_unticking_the_trail_while_paused_removes_it_at_once(scene_setup):
@@ -747,7 +747,7 @@ def test_serve_with_set_starts_the_viewer_with_those_settings(monkeypatch, capsy
     app = made[0]
     assert app.ghost is not None and app.ghost.method == "rmax"
     assert app.agent.config.n == 9 and app.agent.config.active_epsilon == 0.05
-    assert app._gui["n"].max >= 9 and app._gui["n"].value == 9 and app._gui["active_epsilon"].max == 1.0
+    assert app.panel.gui["n"].max >= 9 and app.panel.gui["n"].value == 9 and app.panel.gui["active_epsilon"].max == 1.0
     assert "seapot viewer: http://127.0.0.1:" in capsys.readouterr().out
 
 
@@ -758,9 +758,9 @@ def test_n_slider_covers_n_up_to_n_max_and_beyond_when_asked():
     assert n_max(world) == 22
     with ViewerApp(resolve_scenario("household", params={"n": 30}), shadows=False, playing=False) as app:
         app.start(port=0)
-        assert app._gui["n"].max == 30 and app.agent.config.n == 30
+        assert app.panel.gui["n"].max == 30 and app.agent.config.n == 30
         app.restart(params={"n": 4})
-        assert app._gui["n"].max == 22 and app._gui["n"].value == 4
+        assert app.panel.gui["n"].max == 22 and app.panel.gui["n"].value == 4
 
 
 def test_a_port_refused_for_lack_of_permission_is_not_called_taken(monkeypatch):
@@ -813,7 +813,7 @@ def test_the_page_shows_the_house_while_the_agent_is_still_being_built():
         app.start(port=0, wait=False)
         assert not app.ready.is_set()
         assert "/house/mesh" in app.scene.node_names()
-        assert "Preparing the agent" in app._gui["status"].content
+        assert "Preparing the agent" in app.panel.gui["status"].content
         assert app.step(3) == 0  # nothing to step yet
         with pytest.raises(WorldEditError, match="still being prepared"):  # nor to edit: it would be lost
             app.edit_from_ray((6.5, -6.5, 30.0), (0.0, 0.0, -1.0))
@@ -901,13 +901,13 @@ def test_side_by_side_runs_rmax_as_a_ghost_on_the_same_edits_with_both_reward_cu
         assert mine[: len(app.stats.episode_rewards)].tolist() == app.stats.episode_rewards
         assert theirs[: len(ghost.episode_rewards)].tolist() == ghost.episode_rewards
         assert np.isnan(theirs[len(ghost.episode_rewards):]).all()
-        app._refresh_gui(force=True)
-        plot = app._gui["reward_plot"]
+        app.display.refresh(force=True)
+        plot = app.panel.gui["reward_plot"]
         assert [s["label"] for s in plot.series] == ["episode", "SEAPoT (selective exploration)", "R-MAX, no transfer"]
         assert len(plot.data) == 3
         app.restart(compare=False)
         assert app.ghost is None and "/ghost" not in app.scene.node_names()
-        assert len(app._gui["reward_plot"].series) == 2
+        assert len(app.panel.gui["reward_plot"].series) == 2
 
 
 def test_the_agents_view_layer_covers_the_cells_of_its_viewpoint_grid():
@@ -1017,3 +1017,4 @@ def test_an_edit_where_the_ghost_stands_waits_until_it_moves_on():
             if gworld.is_blocked(*cell):
                 break
         assert gworld.is_blocked(*cell) and not ghost.pending
+

@@ -261,7 +261,7 @@ def test_server_shuts_down_cleanly_with_a_page_open(browser):
     port = a.port
     page = open_page(browser, f"http://127.0.0.1:{port}")
     a.close()
-    assert not a._thread.is_alive()
+    assert not a.runner.thread.is_alive()
     check_port_free("127.0.0.1", port)
     with socket.socket() as s:  # nothing answers there any more
         assert s.connect_ex(("127.0.0.1", port)) != 0
@@ -460,14 +460,14 @@ def test_a_script_sent_as_a_menu_value_does_not_run_and_shows_as_text(browser, a
     hostile = Hostile(app.port)
     try:
         wait_until(lambda: len(app.server.get_clients()) >= 2, what="the script to connect")
-        hostile.set(app._gui["method"], PAYLOAD)
+        hostile.set(app.panel.gui["method"], PAYLOAD)
         try:
             page.get_by_text("refused: not one of its options").first.wait_for(state="visible", timeout=5_000)
             shown = page.get_by_text('<iframe srcdoc="<script>parent.window.__pwned=1').first.is_visible()
         except playwright_api.TimeoutError:
             shown = False
         driver = app.driver
-        hostile.press(app._gui["apply"])
+        hostile.press(app.panel.gui["apply"])
         wait_until(lambda: app.driver is not driver or "cannot restart" in app.stats.last_event, timeout=60,
                    what="the restart, or its refusal")
         page.wait_for_timeout(1500)  # time for an injected iframe's script to run

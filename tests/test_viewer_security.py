@@ -189,14 +189,14 @@ def test_off_loopback_a_token_is_made_and_the_page_says_anyone_with_the_link_can
         with pytest.raises(InvalidStatus):
             Hostile(a.port)
         Hostile(a.port, token=a.token).close()
-        assert "Served on 0.0.0.0: anyone with the link can edit" in a._gui["exposure"].content
+        assert "Served on 0.0.0.0: anyone with the link can edit" in a.panel.gui["exposure"].content
     with ViewerApp(resolve_scenario("taxi"), shadows=False, playing=False, warm=False) as a:
         url = a.start(host="0.0.0.0", port=0, token=None)
-        assert "token" not in url and "without a token: anyone who can reach it can edit" in a._gui["exposure"].content
+        assert "token" not in url and "without a token: anyone who can reach it can edit" in a.panel.gui["exposure"].content
         Hostile(a.port).close()
     with ViewerApp(resolve_scenario("taxi"), shadows=False, playing=False, warm=False) as a:
         a.start(port=0)
-        assert a.token is None and "exposure" not in a._gui  # this machine only: nothing to say
+        assert a.token is None and "exposure" not in a.panel.gui  # this machine only: nothing to say
 
 
 def test_serve_on_all_interfaces_prints_a_token_and_a_warning(monkeypatch, capsys):
@@ -238,17 +238,17 @@ def test_serve_on_all_interfaces_prints_a_token_and_a_warning(monkeypatch, capsy
 @pytest.mark.parametrize("speed", [math.nan, math.inf, -math.inf, 1e300, -5.0, 0.0, "fast", [1]])
 def test_a_speed_that_is_not_one_is_refused_or_clamped_and_the_agent_keeps_walking(app, hostile, speed):
     app.speed = 50
-    app._gui["speed"].value = 50.0
+    app.panel.gui["speed"].value = 50.0
     app.play()
     try:
-        hostile.set(app._gui["speed"], speed)
+        hostile.set(app.panel.gui["speed"], speed)
         settle(hostile)
         lo, hi = SPEED_RANGE
         assert math.isfinite(app.speed) and lo <= app.speed <= hi
-        assert math.isfinite(app._gui["speed"].value) and lo <= app._gui["speed"].value <= hi
+        assert math.isfinite(app.panel.gui["speed"].value) and lo <= app.panel.gui["speed"].value <= hi
         steps = app.stats.total_steps  # not snapshot(): it would wait for a wedged stepping thread
         wait_until(lambda: app.stats.total_steps > steps, what="the agent to keep stepping")
-        assert app._thread.is_alive()
+        assert app.runner.thread.is_alive()
     finally:
         app.pause()
     said = f"Steps / s = {speed!r} refused"
@@ -257,21 +257,21 @@ def test_a_speed_that_is_not_one_is_refused_or_clamped_and_the_agent_keeps_walki
 
 def test_a_menu_value_not_among_its_options_is_refused_escaped_and_apply_ignores_it(app, hostile):
     method = app.method
-    before = app._gui["method"].value
-    hostile.set(app._gui["method"], PAYLOAD)
+    before = app.panel.gui["method"].value
+    hostile.set(app.panel.gui["method"], PAYLOAD)
     settle(hostile)
-    assert app._gui["method"].value == before and app._gui["method"].value in app._gui["method"].options
+    assert app.panel.gui["method"].value == before and app.panel.gui["method"].value in app.panel.gui["method"].options
     wait_until(lambda: "refused: not one of its options" in app.readout.log_markdown(), what="the refusal")
     log = app.readout.log_markdown()
     assert "<" not in log and "Method = &#39;&lt;iframe srcdoc=" in log  # quoted as text, never as HTML
     driver = app.driver
-    hostile.press(app._gui["apply"])  # restarts with the menu's own value
+    hostile.press(app.panel.gui["apply"])  # restarts with the menu's own value
     wait_until(lambda: app.driver is not driver, timeout=60, what="the restart")
     assert app.method == method
 
 
 def test_a_client_may_set_only_values_never_a_handles_callbacks(app, hostile):
-    play = app._gui["play"]
+    play = app.panel.gui["play"]
     callbacks = list(play._impl.update_cb)
     hostile.update(play, {"update_cb": []})
     hostile.update(play, {"label": PAYLOAD})
@@ -290,11 +290,11 @@ def test_a_client_may_set_only_values_never_a_handles_callbacks(app, hostile):
 
 
 def test_a_checkbox_wants_a_bool_and_a_slider_a_number_in_its_range(app, hostile):
-    hostile.set(app._gui["pause_on_change"], "yes")
-    hostile.set(app._gui["n"], 10 ** 9)
+    hostile.set(app.panel.gui["pause_on_change"], "yes")
+    hostile.set(app.panel.gui["n"], 10 ** 9)
     settle(hostile)
-    assert app._gui["pause_on_change"].value is False and app.pause_on_change is False
-    assert app._gui["n"].value == app._gui["n"].max
+    assert app.panel.gui["pause_on_change"].value is False and app.pause_on_change is False
+    assert app.panel.gui["n"].value == app.panel.gui["n"].max
 
 
 def test_messages_the_viewer_does_not_use_are_dropped(app, hostile, monkeypatch):
@@ -429,7 +429,7 @@ def test_a_stepping_thread_that_fails_is_reported_and_restarted(capfd):
     with _flaky_app(lambda calls: calls == 5) as app:
         app.start(port=0)
         wait_until(lambda: app.snapshot()["total_steps"] > 30, what="steps after the failure")
-        assert app.playing and app._thread.is_alive()
+        assert app.playing and app.runner.thread.is_alive()
         assert "stepping failed (RuntimeError: agent broke at call 5); restarted" in app.readout.log_markdown()
     err = capfd.readouterr().err
     assert "the stepping thread failed; restarting it" in err and "agent broke at call 5" in err
@@ -438,19 +438,19 @@ def test_a_stepping_thread_that_fails_is_reported_and_restarted(capfd):
 def test_a_failure_outside_a_step_does_not_kill_the_stepping_thread(capfd):
     with _flaky_app(lambda calls: False) as app:
         app.start(port=0)
-        real, broken = app._refresh_gui, []
+        real, broken = app.display.refresh, []
 
         def refresh(force=False):
-            if threading.current_thread() is app._thread and not broken:
+            if threading.current_thread() is app.runner.thread and not broken:
                 broken.append(1)
                 raise ValueError("the page could not be refreshed")
             return real(force)
 
-        app._refresh_gui = refresh
+        app.display.refresh = refresh
         wait_until(lambda: broken, what="the failure")
         steps = app.snapshot()["total_steps"]
         wait_until(lambda: app.snapshot()["total_steps"] > steps + 10, what="steps after the failure")
-        assert app._thread.is_alive()
+        assert app.runner.thread.is_alive()
     assert "the page could not be refreshed" in capfd.readouterr().err
 
 
@@ -459,7 +459,7 @@ def test_a_run_that_keeps_failing_is_paused_and_play_tries_again(capfd):
         app.start(port=0)
         wait_until(lambda: not app.playing, what="the pause after three failures")
         assert "3 times in 10 s: paused; press Play to try again" in app.readout.log_markdown()
-        assert app._thread.is_alive()
+        assert app.runner.thread.is_alive()
         app.play()
         steps = app.snapshot()["total_steps"]
         wait_until(lambda: app.snapshot()["total_steps"] > steps + 10, what="steps after Play")
@@ -472,9 +472,9 @@ def test_play_starts_a_stepping_thread_that_is_gone():
         dead = threading.Thread(target=lambda: None)
         dead.start()
         dead.join()
-        app._thread = dead  # as if it had died
+        app.runner.thread = dead  # as if it had died
         app.play()
-        assert app._thread is not dead and app._thread.is_alive()
+        assert app.runner.thread is not dead and app.runner.thread.is_alive()
         steps = app.snapshot()["total_steps"]
         wait_until(lambda: app.snapshot()["total_steps"] > steps + 10, what="steps after Play")
 
@@ -489,7 +489,7 @@ def test_close_returns_promptly_even_at_an_absurd_speed():
         closer.start()
         closer.join(10.0)
         assert not closer.is_alive() and time.time() - t0 < 8.0
-        assert not app._thread.is_alive()
+        assert not app.runner.thread.is_alive()
     assert np.isfinite(app.speed) and app.speed == SPEED_RANGE[1]
 
 
