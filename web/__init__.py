@@ -1,7 +1,9 @@
 """web: the live viser viewer. It draws the world and the agent's events and turns clicks into
 world edits; it never computes RL itself.
 
-`app` (the server, controls, plots, click edits), `ghost` (the side-by-side R-MAX run), `scene` (scene nodes
+`app` (`ViewerApp`, composing the parts: `network` and `guard` serving it safely, `runner`
+the stepping thread, `edits` click edits, `camera`, `panel` the controls, `display` the status
+and plots, `record` what the agent said; docs/viewer.md, "Architecture"), `ghost` (the side-by-side R-MAX run), `scene` (scene nodes
 from events and edits), `readout` (the event log and the live numbers, from events), `legend`
 (what every colour means), `checks` (edits that would break the task), `warmup` (numba kernels
 compiled before the agent needs them), `mesh` (the house as exposed voxel faces), `glb` /
