@@ -1019,7 +1019,6 @@ def test_an_edit_where_the_ghost_stands_waits_until_it_moves_on():
         assert gworld.is_blocked(*cell) and not ghost.pending
 
 
-
 # Files over the limit that are still to be split, with the length they may not grow past.
 # web/scene.py (the 3D scene and SEAPoT's overlays) is the one left (issue 22).
 LONG_FILES_LEFT = {"scene.py": 628}
