@@ -9,6 +9,15 @@ Two signals, each selectable:
   This is what finds a change in an env with no sensor (FrozenLake's new hole).
 
 The monitor also keeps the states where a change was seen (every task slice of the pose).
+
+The contract of a change signal (tests/test_plugin_contracts.py checks it): the "bocpd"
+signal is a detector (`seapot.changepoint.BOCPD`, one `DetectorBank` slot, or a pose watched
+by `ChangeMonitor.watch`) primed with the source's readings; every reading gives a
+probability in [0, 1] and whether a change is reported. It reports none in a stream
+stationary at the source's readings, and reports one within a few readings (`confirm` to
+`window`) once they shift. `check` returns the `Change` at the state whose readings shifted
+(for "model": at the new outcome, once per outcome), else None; the agent extracts a
+sub-space there.
 """
 
 from __future__ import annotations

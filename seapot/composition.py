@@ -8,6 +8,14 @@ Two ways, selected by `SeapotConfig.composition`:
 - "paper": the local policy of a solved sub-space inside its closure, the source policy
   elsewhere ("invoke the learned policy in that state ... then continue to follow the source
   task policy"); where sub-spaces overlap, the latest solved one holds the state.
+
+The contract (tests/test_plugin_contracts.py checks it): `make_composition(name, model,
+source_policy)`; the agent calls `act(state, regions, rng)` whenever no sub-space is being
+explored there, and it returns a Python int in [0, A) for every state. With nothing learned
+and no region it is the source policy (the jump start). Inside a solved region's closure it
+is what was learned there: the region's local policy, or an action the target model rates
+best. `policy(regions)` is an int array (S,) of valid actions; `replaced(region)` lists
+closure states only.
 """
 
 from __future__ import annotations

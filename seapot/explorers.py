@@ -10,6 +10,16 @@ agent's target model predicts (`ExplorerContext`). Four ship here:
 - `random`: random actions until a local goal is reached; learns nothing (Figure 4's baseline).
 - `epsilon_greedy`: the source policy with a random action 10% of the time; learns nothing
   (Figure 4's other baseline).
+
+The contract (what `seapot.transfer` relies on; tests/test_plugin_contracts.py checks it):
+`make_explorer(name, sub, ctx)` builds one per sub-space. While the agent is in the closure
+it calls `act(state, rng)`, which returns a Python int from A' (`sub.actions`), for every
+closure state; after the target model has seen the transition it calls
+`observe(s, a, r, s2, done)`; `refresh()` after the model changed under it. When the agent
+leaves the closure it asks `settled()` (a bool; an explorer that learns nothing, `learns`
+False, is settled at once); one that learns settles within a bounded number of spells.
+Then `local_policy()` maps closure states to actions of A' (one that learns has an action
+at the change, `sub.state`).
 """
 
 from __future__ import annotations

@@ -7,6 +7,11 @@ the model's live value array), the source value function (the same, as the sourc
 it) and the negative Manhattan distance to the task's current goal (the paper's example of a
 domain heuristic). Any callable of the same shape plugs in;
 `make_potential` finds them by name.
+
+The contract (tests/test_plugin_contracts.py checks it): called with an int array of parent
+states (possibly empty), it returns a float array of the same shape, finite everywhere, each
+entry depending on its state alone (not on the rest of the batch), so that it orders the
+frontier: `extract_subspace` sorts local goals by it, highest first.
 """
 
 from __future__ import annotations
