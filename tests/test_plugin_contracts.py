@@ -144,6 +144,13 @@ class LearnsNothingYetClaimsTo(Explorer):
     learns = True  # but has no local policy
 
 
+class IgnoresObserve(QLearningExplorer):
+    learns = True
+
+    def observe(self, state, action, reward, next_state, done):
+        """Learns nothing from what it sees, so it never knows it is done."""
+
+
 class PolicyOutsideClosure(QLearningExplorer):
     def local_policy(self):
         return {**super().local_policy(), int(self.sub.frontier[0]): int(self.actions[0])}
@@ -153,6 +160,7 @@ class PolicyOutsideClosure(QLearningExplorer):
     (OutOfMask, "not an int of A'"),
     (NumpyAction, "not an int of A'"),
     (NeverSettles, "not settled"),
+    (IgnoresObserve, "not settled"),
     (LearnsNothingYetClaimsTo, "local action where the change"),
     (PolicyOutsideClosure, "outside the closure"),
 ])
@@ -333,6 +341,15 @@ class _MonitorSignal:
         return self.m.probability(self.state), change is not None
 
 
+class _MisplacedMonitor(_MonitorSignal):
+    """Reports the change where the agent came from, not where the readings shifted."""
+
+    def prime(self, history):
+        super().prime(history)
+        check = self.m.check
+        self.m.check = lambda s, *rest: (lambda c: c and c._replace(state=s))(check(s, *rest))
+
+
 SIGNALS = {"bocpd": _BocpdSignal, "bank": _BankSignal, "monitor": _MonitorSignal}
 
 
@@ -380,6 +397,7 @@ class _SlowToFire(_BocpdSignal):
     (_NeverFires, "no change reported"),
     (_AlwaysFires, "stationary stream"),
     (_SlowToFire, "no change reported"),
+    (_MisplacedMonitor, "change placed at"),
 ])
 def test_the_signal_check_rejects_a_broken_signal(broken, message):
     with pytest.raises(AssertionError, match=message):
