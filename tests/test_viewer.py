@@ -1019,15 +1019,9 @@ def test_an_edit_where_the_ghost_stands_waits_until_it_moves_on():
         assert gworld.is_blocked(*cell) and not ghost.pending
 
 
-# Files over the limit that are still to be split, with the length they may not grow past.
-# web/scene.py (the 3D scene and SEAPoT's overlays) is the one left (issue 22).
-LONG_FILES_LEFT = {"scene.py": 628}
-
-
 def test_no_file_in_web_is_over_350_lines():
     """The viewer is split by concern (docs/viewer.md, "Architecture"); no module grows past this."""
     web_dir = Path(__file__).resolve().parents[1] / "web"
     lengths = {p.name: len(p.read_text().splitlines()) for p in sorted(web_dir.glob("*.py"))}
-    long = {name: n for name, n in lengths.items() if n > 350 and n > LONG_FILES_LEFT.get(name, 0)}
+    long = {name: n for name, n in lengths.items() if n > 350}
     assert not long, f"web/ files over 350 lines (split them by concern): {long}"
-    assert all(name in lengths for name in LONG_FILES_LEFT), "a file left to split is gone: drop it from the list"

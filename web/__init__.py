@@ -3,8 +3,9 @@ world edits; it never computes RL itself.
 
 `app` (`ViewerApp`, composing the parts: `network` and `guard` serving it safely, `runner`
 the stepping thread, `edits` click edits, `camera`, `panel` the controls, `display` the status
-and plots, `record` what the agent said; docs/viewer.md, "Architecture"), `ghost` (the side-by-side R-MAX run), `scene` (scene nodes
-from events and edits), `readout` (the event log and the live numbers, from events), `legend`
+and plots, `record` what the agent said; docs/viewer.md, "Architecture"), `ghost` (the
+side-by-side R-MAX run), `scene` (scene nodes from events and edits: the house there, `figures`
+the agent, `overlays` SEAPoT's layers, `palette` their colours), `readout` (the event log and the live numbers, from events), `legend`
 (what every colour means), `checks` (edits that would break the task), `warmup` (numba kernels
 compiled before the agent needs them), `mesh` (the house as exposed voxel faces), `glb` /
 `shapes` (unlit meshes through trimesh), `raycast` (which voxel, or the agent, a click hit),

@@ -1,6 +1,6 @@
 """The legend: what every colour in the scene means, as HTML swatches for the control panel.
 
-Built from the colour constants the scene draws with (`web.scene`, `voxelhome.blocks`), so the
+Built from the colour constants the scene draws with (`web.palette`, `voxelhome.blocks`), so the
 legend cannot drift from the picture.
 """
 
@@ -11,7 +11,7 @@ from html import escape
 import numpy as np
 
 from voxelhome.blocks import COLORS, FLOOR, OBSTACLE, WALL
-from web import scene as sc
+from web import palette as sc
 
 
 def _hex(rgb) -> str:
@@ -21,7 +21,7 @@ def _hex(rgb) -> str:
 
 def legend_entries(item_color=None) -> list[tuple[str, str, str]]:
     """(name, CSS colour or gradient, what it means) for everything the scene draws."""
-    ramp = ", ".join(_hex(c) for c in sc._heat(np.linspace(0, 1, 4)))
+    ramp = ", ".join(_hex(c) for c in sc.heat(np.linspace(0, 1, 4)))
     item = _hex(item_color) if item_color is not None else "#f0f0f0"
     return [
         ("agent", _hex(sc.BODY_COLOR), "the agent; the yellow arrow on its head points where it faces"),
