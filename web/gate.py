@@ -96,7 +96,7 @@ def default_origins(host: str, port: int) -> set[str]:
     """
     names = {"127.0.0.1", "localhost", "[::1]"}
     if is_wildcard(host):
-        from web.app import public_address
+        from web.network import public_address  # lazy: web.network imports this module
 
         names.add(public_address())
         for name in {socket.gethostname(), socket.getfqdn()}:
@@ -229,7 +229,7 @@ def guarded_server(host: str, port: int, gate: Gate, **kwargs):
         bound = server.get_port()
         server.stop()
         if bound != port:
-            from web.app import PortInUseError
+            from web.network import PortInUseError  # lazy: web.network imports this module
 
             raise PortInUseError(f"port {port} on {host} was taken while starting; choose another with --port")
         raise RuntimeError(f"viser {viser.__version__} did not start its server through websockets' serve(); "
