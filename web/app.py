@@ -15,13 +15,13 @@ restart) and then `world.lock` (the voxels). docs/security.md says how the viewe
 
 from __future__ import annotations
 
+import functools
 import threading
 
 import viser
 
 from seapot.driver import Driver
 from seapot.events import EventBus
-from voxelhome.blocks import OBSTACLE
 from voxelhome.world import HEADING_DX, HEADING_DY
 from web.camera import Camera
 from web.display import Display
@@ -39,6 +39,16 @@ from web.runner import MAX_STEPS_PER_TICK, PLOT_PERIOD, SPEED_RANGE, STEPPER_FAI
 from web.scenarios import ViewerScenario, resolve_scenario
 from web.scene import HouseScene
 from web.warmup import warm_up
+
+
+def _delegate(part: str, func, name: str | None = None):
+    """A `ViewerApp` method that calls `func`'s namesake on its part `self.<part>` (same signature, doc)."""
+    @functools.wraps(func)
+    def method(self, *args, **kwargs):
+        return getattr(getattr(self, part), func.__name__)(*args, **kwargs)
+    method.__name__ = name or func.__name__
+    method.__qualname__ = f"ViewerApp.{method.__name__}"
+    return method
 
 
 class ViewerApp:
@@ -132,21 +142,14 @@ class ViewerApp:
             raise
         return page_link(host, port, self.token)
 
-    @property
-    def exposed(self) -> bool:
-        """True when other machines can reach the viewer (and so edit the house)."""
-        return not is_loopback(self.host)
+    exposed = property(lambda self: not is_loopback(self.host),
+                       doc="True when other machines can reach the viewer (and so edit the house).")
 
     def exposure_markdown(self) -> str:
         """The page's line saying who else can edit (empty when only this machine can connect)."""
         return exposure_markdown(self.host, self.token)
 
-    def wait_ready(self, timeout: float = 300.0) -> None:
-        """Block until the first run is built; raise what building it raised."""
-        if not self.ready.wait(timeout):
-            raise TimeoutError("the viewer's agent was not ready in time")
-        if self.runner.start_error is not None:
-            raise self.runner.start_error
+    wait_ready = _delegate("runner", Runner.wait_ready)
 
     def _setup_server(self, server: viser.ViserServer) -> None:
         server.gui.configure_theme(control_width="medium", dark_mode=False, show_logo=False, show_share_button=False)
@@ -170,9 +173,7 @@ class ViewerApp:
         self.guard.install(self.panel.gui)
         self.runner.start()
 
-    @property
-    def port(self) -> int:
-        return self.server.get_port()
+    port = property(lambda self: self.server.get_port(), doc="The port the server listens on.")
 
     def close(self) -> None:
         """Stop stepping and shut the server down (idempotent)."""
@@ -246,46 +247,21 @@ class ViewerApp:
             self.record.mark_dirty()
             self.display.refresh(force=True)
 
-    def step(self, n: int = 1, action: int | None = None) -> int:
-        """Advance the agent by `n` steps (whether playing or not); returns the steps taken.
-
-        `action`: take this action instead of the agent's (keyboard control; the agent still
-        observes what happened). Stops early when "pause on change detected" pauses the run.
-        """
-        return self.runner.step(n, action)
-
-    def manual(self, what: str) -> str:
-        """Keyboard control: "forward", "left", "right" or "use" (pick up or put down)."""
-        return self.runner.manual(what)
-
-    def play(self) -> None:
-        self.runner.play()
-
-    def pause(self) -> None:
-        self.runner.pause()
+    step = _delegate("runner", Runner.step)
+    manual = _delegate("runner", Runner.manual)
+    play = _delegate("runner", Runner.play)
+    pause = _delegate("runner", Runner.pause)
+    place_obstacle = _delegate("editor", Editor.place_obstacle)
+    remove_block = _delegate("editor", Editor.remove_block)
+    edit_from_ray = _delegate("editor", Editor.edit_from_ray)
+    camera_pose = _delegate("camera", Camera.pose, "camera_pose")
+    status_markdown = _delegate("display", Display.status_markdown)
 
     def note(self, text: str) -> None:
         """A line in the event log (and the status's last event)."""
         self.stats.last_event = text
         self.readout.note(self.stats.episode, self.stats.step, text)
         self.display.refresh(force=True)
-
-    # -- edits (web.edits) -----------------------------------------------------------------
-    def place_obstacle(self, x: int, y: int, block: str | int = OBSTACLE) -> str:
-        """Drop a block at feet level on floor cell (x, y) (`web.edits.Editor.place_obstacle`)."""
-        return self.editor.place_obstacle(x, y, block)
-
-    def remove_block(self, x: int, y: int) -> str:
-        """Clear everything above the floor at (x, y) (`web.edits.Editor.remove_block`)."""
-        return self.editor.remove_block(x, y)
-
-    def edit_from_ray(self, origin, direction, remove: bool = False) -> str:
-        """Apply the edit a click along this ray asks for (`web.edits.Editor.edit_from_ray`)."""
-        return self.editor.edit_from_ray(origin, direction, remove=remove)
-
-    def camera_pose(self, top_down: bool | None = None) -> dict:
-        """Where the camera goes to frame the house: position, look_at, up, fov (radians)."""
-        return self.camera.pose(top_down)
 
     # -- what the run shows ----------------------------------------------------------------
     def state_text(self, state: int) -> str:
@@ -299,10 +275,6 @@ class ViewerApp:
     def reward_series(self):
         """What the reward plot shows: episodes, then each agent's reward (NaN where not yet)."""
         return self.record.reward_series(self.ghost)
-
-    def status_markdown(self) -> str:
-        """The status above the tabs."""
-        return self.display.status_markdown()
 
     def cell_ahead(self) -> tuple[int, int]:
         """The cell in front of the agent (may be outside the house or blocked)."""

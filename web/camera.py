@@ -51,7 +51,10 @@ class Camera:
         self._followed: tuple[float, float] | None = None  # the agent's cell centre the cameras last moved to
 
     def pose(self, top_down: bool | None = None) -> dict:
-        """`camera_pose` for the current house, top-down as set unless `top_down` says."""
+        """Where the camera goes to frame the house: position, look_at, up, fov (radians).
+
+        Top-down as set unless `top_down` says (`camera_pose` for the current house).
+        """
         return camera_pose(self.app.env.unwrapped.world, self.top_down if top_down is None else top_down)
 
     def frame(self) -> None:

@@ -88,6 +88,13 @@ class Runner:
         self.thread = threading.Thread(target=self._prepare_and_loop, name="seapot-viewer-stepper", daemon=True)
         self.thread.start()
 
+    def wait_ready(self, timeout: float = 300.0) -> None:
+        """Block until the first run is built; raise what building it raised."""
+        if not self.ready.wait(timeout):
+            raise TimeoutError("the viewer's agent was not ready in time")
+        if self.start_error is not None:
+            raise self.start_error
+
     def join(self, timeout: float) -> None:
         """Stop stepping and wait (at most `timeout`) for the thread to end."""
         self.stop.set()
@@ -179,7 +186,11 @@ class Runner:
 
     # -- stepping --------------------------------------------------------------------------
     def step(self, n: int = 1, action: int | None = None) -> int:
-        """Advance the agent by `n` steps; returns the steps taken (see `ViewerApp.step`)."""
+        """Advance the agent by `n` steps (whether playing or not); returns the steps taken.
+
+        `action`: take this action instead of the agent's (keyboard control; the agent still
+        observes what happened). Stops early when "pause on change detected" pauses the run.
+        """
         app = self.app
         taken = 0
         with app.run_lock:
