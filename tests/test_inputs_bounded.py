@@ -24,9 +24,9 @@ FIG1 = SCENARIOS / "01_figure1_obstacle_added.toml"
 MEMORY = 3_000_000_000  # bytes of address space a child CLI may map (validate peaks near 0.5 GB)
 
 
-def cli(*args: str, timeout: float = 60, memory: int | None = MEMORY, cwd: Path | None = None
-        ) -> subprocess.CompletedProcess:
-    """`python -m seapot.cli ARGS` in a child with a timeout and (optionally) an address-space cap.
+def _child(argv: list[str], timeout: float, memory: int | None, cwd: Path | None = None
+           ) -> subprocess.CompletedProcess:
+    """`argv` under this Python in a child with a timeout and (optionally) an address-space cap.
 
     A child that outlives `timeout` is killed and reported as exit status -9 with "TIMEOUT"."""
     def limit() -> None:
@@ -34,7 +34,7 @@ def cli(*args: str, timeout: float = 60, memory: int | None = MEMORY, cwd: Path 
             resource.setrlimit(resource.RLIMIT_AS, (memory, memory))
 
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    proc = subprocess.Popen([sys.executable, "-m", "seapot.cli", *args], stdout=subprocess.PIPE,
+    proc = subprocess.Popen([sys.executable, *argv], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, env=env, cwd=cwd or ROOT,
                             preexec_fn=limit)
     try:
@@ -44,6 +44,12 @@ def cli(*args: str, timeout: float = 60, memory: int | None = MEMORY, cwd: Path 
         out, err = proc.communicate()
         return subprocess.CompletedProcess(proc.args, -9, out, err + "\nTIMEOUT")
     return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
+
+
+def cli(*args: str, timeout: float = 60, memory: int | None = MEMORY, cwd: Path | None = None
+        ) -> subprocess.CompletedProcess:
+    """`python -m seapot.cli ARGS` in a bounded child (`_child`)."""
+    return _child(["-m", "seapot.cli", *args], timeout, memory, cwd)
 
 
 def one_error_line(result: subprocess.CompletedProcess, *fragments: str) -> str:
@@ -186,19 +192,7 @@ def test_scenario_with_a_malmo_fifo_names_it_and_does_not_hang(tmp_path):
 
 def py(code: str, timeout: float = 60, memory: int | None = MEMORY) -> subprocess.CompletedProcess:
     """Python `code` in a child with a timeout and an address-space cap (as `cli`)."""
-    def limit() -> None:
-        if memory is not None:
-            resource.setrlimit(resource.RLIMIT_AS, (memory, memory))
-
-    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, env={**os.environ, "PYTHONPATH": str(ROOT)}, cwd=ROOT, preexec_fn=limit)
-    try:
-        out, err = proc.communicate(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        out, err = proc.communicate()
-        return subprocess.CompletedProcess(proc.args, -9, out, err + "\nTIMEOUT")
-    return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
+    return _child(["-c", code], timeout, memory)
 
 
 def _raw_zip(path: Path, members: list[tuple[str, bytes, int, int]]) -> None:
