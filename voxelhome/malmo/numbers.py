@@ -21,17 +21,27 @@ _XS_INT = re.compile(r"\s*[+-]?[0-9]+\s*")
 _XS_DECIMAL = re.compile(r"\s*[+-]?([0-9]+(\.[0-9]*)?|\.[0-9]+)\s*")
 
 
+def _attribute(el: ET.Element | dict, name: str, where: str, required: bool, max_chars: int,
+               noun: str) -> str | None:
+    """The raw text of attribute `name` (None if absent and not `required`), refused by its
+    length before any conversion: a 100,000-digit number would hit Python's digit limit."""
+    raw = el.get(name)
+    if raw is None:
+        if required:
+            raise MalmoError(f"{where} has no {name!r} attribute")
+        return None
+    if len(raw.strip()) > max_chars:
+        raise MalmoError(f"{where}: {name}={raw.strip()[:16]!r}... has {len(raw.strip()):,} characters; {noun} "
+                         f"here has at most {max_chars} (and lies inside Minecraft's world)")
+    return raw
+
+
 def _number(el: ET.Element | dict, name: str, where: str, default: float | None = None,
             limit: float = WORLD_LIMIT) -> float:
     """An xs:decimal attribute: digits and a point only (no exponent, NaN or infinity), |value| <= limit."""
-    raw = el.get(name)
+    raw = _attribute(el, name, where, default is None, MAX_DECIMAL_CHARS, "a number")
     if raw is None:
-        if default is None:
-            raise MalmoError(f"{where} has no {name!r} attribute")
         return default
-    if len(raw.strip()) > MAX_DECIMAL_CHARS:
-        raise MalmoError(f"{where}: {name}={raw.strip()[:16]!r}... has {len(raw.strip()):,} characters; a number "
-                         f"here has at most {MAX_DECIMAL_CHARS} (and lies inside Minecraft's world)")
     if not _XS_DECIMAL.fullmatch(raw):
         raise MalmoError(f"{where}: {name}={raw!r} is not a number (xs:decimal: digits and a point)")
     value = float(raw)
@@ -44,14 +54,9 @@ def _number(el: ET.Element | dict, name: str, where: str, default: float | None 
 
 def _int(el: ET.Element, name: str, where: str, default: int | None = None) -> int:
     """An xs:int attribute, also bounded by Minecraft's world border (WORLD_LIMIT)."""
-    raw = el.get(name)
+    raw = _attribute(el, name, where, default is None, MAX_INT_CHARS, "an integer")
     if raw is None:
-        if default is None:
-            raise MalmoError(f"{where} has no {name!r} attribute")
         return default
-    if len(raw.strip()) > MAX_INT_CHARS:
-        raise MalmoError(f"{where}: {name}={raw.strip()[:16]!r}... has {len(raw.strip()):,} characters; an integer "
-                         f"here has at most {MAX_INT_CHARS} (and lies inside Minecraft's world)")
     if not _XS_INT.fullmatch(raw):
         raise MalmoError(f"{where}: {name}={raw!r} is not an integer (xs:int: digits only)")
     value = int(raw)
