@@ -27,6 +27,7 @@ from typing import Any, Callable
 import numpy as np
 
 from seapot.exceptions import ArtifactError
+from seapot.files import atomic_write
 from seapot.mdp import TabularMDP
 from seapot.rmax import RMaxAgent, RMaxConfig, run_episode
 
@@ -208,11 +209,14 @@ class SourceKnowledge:
     # ---- file -------------------------------------------------------------------------------
 
     def save(self, path: str | os.PathLike) -> None:
-        """Write one compressed `.npz` file at exactly `path`."""
+        """Write one compressed `.npz` file at exactly `path`, whole or not at all."""
         header = {"format": FORMAT, "version": VERSION, "metadata": self.metadata}
         arrays = {name: getattr(self, name) for name in _ARRAYS}
-        with open(path, "wb") as f:
-            np.savez_compressed(f, header=np.array(json.dumps(header, sort_keys=True)), **arrays)
+        def write(tmp: str) -> None:
+            with open(tmp, "wb") as f:
+                np.savez_compressed(f, header=np.array(json.dumps(header, sort_keys=True)), **arrays)
+
+        atomic_write(path, write)  # a killed learn-source leaves the old file, never a cut one
 
     @classmethod
     def load(cls, path: str | os.PathLike, *, n_states: int | None = None,

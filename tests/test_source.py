@@ -270,3 +270,21 @@ def test_from_agent_keeps_an_ending_and_a_going_on_outcome_apart():
     assert k.reachable(0, 0).size == k.reach_rewards(0, 0).size == k.reach_dones(0, 0).size == 0
     assert k.adjacent(0).tolist() == [2]
     assert k.reach_rewards(2, 0).tolist() == [-1.0] and k.reach_dones(2, 0).tolist() == [False]
+
+
+def test_a_save_killed_mid_write_leaves_the_old_file_whole(taxi_knowledge, tmp_path, monkeypatch):
+    import seapot.source as source_module
+
+    path = tmp_path / "k.npz"
+    taxi_knowledge.save(path)
+    before = path.read_bytes()
+
+    def cut(f, **arrays):
+        f.write(b"PK\x03\x04 half a zip")
+        raise KeyboardInterrupt  # killed in the middle of the write
+
+    monkeypatch.setattr(source_module.np, "savez_compressed", cut)
+    with pytest.raises(KeyboardInterrupt):
+        taxi_knowledge.save(path)
+    assert path.read_bytes() == before  # was: cut to the half-written bytes
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["k.npz"]  # no temporary left behind

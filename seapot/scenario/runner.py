@@ -21,6 +21,7 @@ from typing import IO, Any, Callable
 import numpy as np
 
 from seapot.events import Event
+from seapot.files import atomic_write
 from seapot.harness import FINAL_EPISODES, RunRecord, execute
 from seapot.scenario.limits import terminal_safe
 from seapot.scenario.spec import METRICS, Bound, ChangeCheck, Scenario
@@ -155,8 +156,8 @@ class ScenarioResult:
 
     def write(self, out_dir: str | os.PathLike) -> None:
         out = Path(out_dir)
-        (out / "results.json").write_text(json.dumps(self.to_dict(), indent=2) + "\n")
-        (out / "summary.txt").write_text(self.summary() + "\n")
+        atomic_write(out / "results.json", json.dumps(self.to_dict(), indent=2) + "\n")
+        atomic_write(out / "summary.txt", self.summary() + "\n")
 
 
 def run_scenario(scenario: Scenario, *, quick: bool = False, out_dir: str | os.PathLike | None = None,
