@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from seapot.exceptions import ConfigError
-from seapot.region import Region
+from seapot.region import Region, Regions
 from seapot.target_model import TargetModel
 
 COMPOSITIONS = ("planning", "paper")
@@ -59,6 +59,9 @@ class PaperComposition:
         self.source_policy = source_policy
 
     def act(self, state: int, regions: list[Region], rng: np.random.Generator) -> int:
+        if isinstance(regions, Regions):  # the agent's own: composed once per change
+            a = regions.composed().get(int(state))
+            return int(self.source_policy[state]) if a is None else a
         for region in reversed(regions):
             a = region.policy.get(int(state)) if not region.exploring else None
             if a is not None:

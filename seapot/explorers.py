@@ -120,7 +120,7 @@ class RMaxExplorer(Explorer):
     def __init__(self, sub: Subspace, ctx: ExplorerContext) -> None:
         super().__init__(sub, ctx)
         self.q = np.zeros((0, ctx.model.n_actions))
-        self.gap = np.inf  # what optimism adds to the value at the change
+        self._gap, self._pending = np.inf, None  # see `gap`
         self._hopeful = np.zeros((0, ctx.model.n_actions), bool)  # (local, action) valued above the model in the last solve
         self.refresh()
 
@@ -195,11 +195,21 @@ class RMaxExplorer(Explorer):
         self.q = planning.q_values(arrays, value, gamma)
         centre = self.sub.to_local(self.sub.state)
         if not hopeful.any():
-            self.gap = 0.0
+            self._gap, self._pending = 0.0, None
             return
         plain = planning.PlanningArrays(arrays.succ, self._plain_cont, self._plain_rsa, arrays.order)
-        plain_value, _ = planning.value_iteration(plain, gamma=gamma, value0=value0)
-        self.gap = float(value[centre] - plain_value[centre])
+        # The plain solve is only read by `settled()`, asked when the agent leaves the closure
+        # (and never under the paper's rule, which stops at the first local goal): kept until then.
+        self._pending = (plain, value0, float(value[centre]), centre)
+
+    @property
+    def gap(self) -> float:
+        """What optimism adds to the value at the change (solved without it on first ask)."""
+        if self._pending is not None:
+            plain, value0, optimistic, centre = self._pending
+            plain_value, _ = planning.value_iteration(plain, gamma=self.ctx.gamma, value0=value0)
+            self._gap, self._pending = float(optimistic - plain_value[centre]), None
+        return self._gap
 
     def _build(self) -> tuple[planning.PlanningArrays, np.ndarray]:
         ctx, sub, model = self.ctx, self.sub, self.ctx.model

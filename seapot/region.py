@@ -67,3 +67,60 @@ class Region:
         self.phase = Phase.SOLVED
         self.policy = self.explorer.local_policy()
         return self.policy
+
+
+class Regions(list):
+    """The agent's regions in the order extracted, with the look-ups acting and observing ask
+    for every step kept between changes.
+
+    A long run holds dozens of regions (the household sofa: about 80), and scanning them all
+    on every step was a fifth of the paper variant's time. A region's phase and local policy
+    change only through `Region.solve`, `reopen` and `retire`, and a solved closure only
+    grows while it is explored again, so the owner calls `changed(region)` after each of
+    those; the index of solved closures is mended for that region, the rest rebuilt lazily.
+    """
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._open: list[Region] | None = None
+        self._composed: dict[int, int] | None = None
+        self._solved: dict[int, list[Region]] = {}  # closure state -> solved regions holding it
+        self._indexed: dict[int, list[int]] = {}  # id(region) -> the states it is indexed under
+
+    def changed(self, *regions: Region) -> None:
+        """`regions` were added, or their phase or local policy changed."""
+        self._open = self._composed = None
+        for r in regions:
+            for s in self._indexed.pop(id(r), ()):
+                self._solved[s].remove(r)
+            if r.phase is Phase.SOLVED:
+                states = r.sub.closure.tolist()
+                for s in states:
+                    self._solved.setdefault(s, []).append(r)
+                self._indexed[id(r)] = states
+
+    def append(self, region: Region) -> None:
+        super().append(region)
+        self.changed(region)
+
+    @property
+    def open(self) -> list[Region]:
+        """The regions being explored (a handful at most)."""
+        if self._open is None:
+            self._open = [r for r in self if r.exploring]
+        return self._open
+
+    def solved_holding(self, state: int) -> list[Region]:
+        """The solved regions whose closure holds `state`."""
+        return self._solved.get(state, [])
+
+    def composed(self) -> dict[int, int]:
+        """State -> action of the local policies not being explored, the latest region's
+        where several hold a state (the paper's composition, all at once)."""
+        if self._composed is None:
+            policy: dict[int, int] = {}
+            for r in self:
+                if not r.exploring:
+                    policy.update(r.policy)
+            self._composed = policy
+        return self._composed

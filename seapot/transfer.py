@@ -35,7 +35,7 @@ from seapot.exceptions import ConfigError
 from seapot.experience import Experience, TaskSlices
 from seapot.explorers import EXPLORERS, ExplorerContext, make_explorer
 from seapot.potentials import POTENTIALS, make_potential
-from seapot.region import Phase, Region
+from seapot.region import Phase, Region, Regions
 from seapot.subspace import Reachability, Subspace, closure, extract_subspace, frontier
 from seapot.target_model import TargetModel
 from seapot.widening import Widening
@@ -215,9 +215,7 @@ class SeapotAgent:
         value = self.model.value if config.potential == "target_value" else self.source_value
         self.potential = make_potential(config.potential, value=value, env=env)
         self.composition = make_composition(config.composition, self.model, self.source_policy)
-        self.regions: list[Region] = []
-        self._open: list[Region] = []
-        self._open_stale = False  # set whenever a region's phase may have changed
+        self.regions = Regions()  # changed() after every phase change
         self.current: Region | None = None  # the region whose explorer chose the last action
         self.episode = self.t = 0
         self._mode = "source"
@@ -270,8 +268,7 @@ class SeapotAgent:
         s, a, s2 = int(state), int(action), int(next_state)
         self.t += 1
         if self.config.regrow:
-            self._left.update(r.id for r in self.regions
-                              if r.phase is Phase.SOLVED and s in r.sub and s2 not in r.sub)
+            self._left.update(r.id for r in self.regions.solved_holding(s) if s2 not in r.sub)
         verdict = self.model.observe(s, a, float(reward), s2, bool(done))
         if self.widening is not None:
             self.widening.observe(s, a, s2)
@@ -300,7 +297,7 @@ class SeapotAgent:
             holder.explorer.refresh()
         else:
             holder.reopen()
-            self._open_stale = True
+            self.regions.changed(holder)
 
     # -- sub-spaces -------------------------------------------------------------------------
     def _exploring_at(self, state: int) -> Region | None:
@@ -312,10 +309,7 @@ class SeapotAgent:
     @property
     def regions_open(self) -> list[Region]:
         """The regions being explored (a handful at most, so acting looks up only these)."""
-        if self._open_stale:
-            self._open = [r for r in self.regions if r.exploring]
-            self._open_stale = False
-        return self._open
+        return self.regions.open
 
     def _check_short(self, state: int) -> None:
         """Start widening where the model's value fell far short of the source's."""
@@ -341,7 +335,7 @@ class SeapotAgent:
         self.bus.emit(ChangeDetected(self.episode, self.t, state, 1.0, "again"))
         if holder.sub.n >= self.config.largest_n:
             holder.reopen()
-            self._open_stale = True
+            self.regions.changed(holder)
             return holder
         return self._extract(state, "again", n=holder.sub.n + 1)
 
@@ -364,7 +358,7 @@ class SeapotAgent:
             sub = Subspace(sub.id, state, n, members, edge, edge[order], phi[order], sub.actions)
             for r in merged:
                 r.retire()
-        self._open_stale = True
+        self.regions.changed(*merged)
         bound = max(float(sub.potentials.max(initial=-np.inf)), float(self.source_value[sub.closure].max()))
         ctx = ExplorerContext(
             self.model, self.source_policy, self.potential,
@@ -393,7 +387,7 @@ class SeapotAgent:
     def _solve(self, region: Region, goal: int) -> None:
         """Exploration is over: the local policy is solved and composed (Algorithm 1, line 8)."""
         policy = region.solve()
-        self._open_stale = True
+        self.regions.changed(region)
         self._cycle = True  # line 8 done: the next cycle of Algorithm 1 begins
         if self.bus.active:
             self.bus.emit(LocalPolicySolved(self.episode, self.t, region.id, int(goal), region.spell,

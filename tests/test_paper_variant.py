@@ -4,6 +4,7 @@ the readings docs/paper.md gives, pinned by a run that goes wrong without it."""
 from __future__ import annotations
 
 import dataclasses
+import sys
 
 import gymnasium as gym
 import numpy as np
@@ -182,3 +183,58 @@ def test_compiled_subspace_rows_match_the_numpy_formulas():
     assert np.array_equal(e_succ, np.where(k3, s_succ[parent], np.pad(succ_p, pad)))
     p = np.where(s_done[parent], 0.0, s_count[parent] / total[:, :, None])
     assert np.array_equal(e_cont, np.where(k3, p, np.pad(cont, pad)))
+
+
+def test_the_regions_lookups_agree_with_a_scan_at_every_step():
+    # The agent keeps which solved closures hold each state and the composed local policies
+    # between phase changes (`seapot.region.Regions`) instead of scanning every region each
+    # step; a change that is not reported would leave a stale look-up behind.
+    source, env = _doorway_case()
+    agent = SeapotAgent(source, config=SeapotConfig.paper(), rng=np.random.default_rng(3), env=env)
+    observe, checked = agent.observe, []
+
+    def checked_observe(*args):
+        observe(*args)
+        regions = agent.regions
+        for s in {int(args[0]), int(args[3])} | set(agent.monitor.changed):
+            scan = {r.id for r in regions if r.phase.value == "solved" and s in r.sub}
+            assert {r.id for r in regions.solved_holding(s)} == scan
+        composed = {}
+        for r in regions:
+            if not r.exploring:
+                composed.update(r.policy)
+        assert regions.composed() == composed
+        assert regions.open == [r for r in regions if r.exploring]
+        checked.append(len(regions))
+
+    agent.observe = checked_observe
+    driver = Driver(env, agent, seed=3)
+    for _ in range(8):
+        driver.run_episode()
+    assert max(checked) >= 3 and sum(1 for r in agent.regions if r.policy) >= 2
+
+
+def test_under_the_paper_rule_m_prime_is_solved_once_a_refresh(monkeypatch):
+    # The solve without optimism only feeds `settled()`, which the paper's rule (stop at the
+    # first local goal) never asks: it is left until asked, and so never made here.
+    from seapot import explorers, planning
+
+    calls = {"solve": 0, "refresh": 0, "policy": 0}
+    solve, refresh, local = planning.value_iteration, explorers.RMaxExplorer.refresh, explorers.RMaxExplorer.local_policy
+
+    def counted(name, fn):
+        def wrapper(*args, **kw):
+            if name != "solve" or sys._getframe(1).f_code.co_filename == explorers.__file__:
+                calls[name] += 1
+            return fn(*args, **kw)
+        return wrapper
+
+    monkeypatch.setattr(planning, "value_iteration", counted("solve", solve))
+    monkeypatch.setattr(explorers.RMaxExplorer, "refresh", counted("refresh", refresh))
+    monkeypatch.setattr(explorers.RMaxExplorer, "local_policy", counted("policy", local))
+    _, _, agent = _run(SeapotConfig.paper(active_epsilon=0.0), episodes=2)
+    assert calls["refresh"] > 5 and any(r.policy for r in agent.regions)
+    assert calls["solve"] == calls["refresh"] + calls["policy"]
+    explorer = agent.regions[0].explorer
+    gap = explorer.gap  # asked: solved then, and the same as solving at once
+    assert np.isfinite(gap) and gap >= -1e-9
