@@ -36,12 +36,64 @@ from seapot.subspace import Subspace
 from seapot.target_model import TargetModel
 
 
+class ModelView:
+    """The part of the target model an explorer may read, and nothing else.
+
+    Explorers see the model's predictions, counts and source prior through this view: they
+    cannot patch, solve or observe (only the agent does, once per step), and a new explorer
+    shows by what it asks for here what it depends on. Every name reads the model's current
+    arrays (the model reallocates them as successors are met), so the view never goes stale.
+    """
+
+    __slots__ = ("_model",)
+
+    def __init__(self, model: TargetModel) -> None:
+        object.__setattr__(self, "_model", model)
+
+    def __setattr__(self, name, value):
+        raise AttributeError(f"an explorer's view of the target model is read-only ({name!r})")
+
+    # sizes and tolerances
+    n_states = property(lambda self: self._model.n_states)
+    n_actions = property(lambda self: self._model.n_actions)
+    tie = property(lambda self: self._model.tie, doc="values closer than this are a tie")
+    m_new = property(lambda self: self._model.m_new, doc="the known threshold on new ground")
+    # what the target has shown
+    visited = property(lambda self: self._model.visited, doc="(S,) states the source acted in")
+    patched = property(lambda self: self._model.patched, doc="(S, A) pairs the target contradicted")
+    arrived = property(lambda self: self._model.arrived, doc="(S,) arrival there seen in the target")
+    seen = property(lambda self: self._model.experience.seen, doc="outcome counts seen in the target")
+    # the model's rows and the source's prior
+    arrays = property(lambda self: self._model.arrays, doc="the model's planning arrays (succ, cont, rsa)")
+    prob = property(lambda self: self._model.prob, doc="(S, A, K) the model's outcome probabilities")
+    src_succ = property(lambda self: self._model.src_succ)
+    src_prob = property(lambda self: self._model.src_prob)
+    src_done = property(lambda self: self._model.src_done)
+    src_reward = property(lambda self: self._model.src_reward)
+
+    def visits(self, state: int, action: int) -> int:
+        return self._model.experience.visits(state, action)
+
+    def known(self, state: int, action: int, m: int = 1) -> bool:
+        return self._model.known(state, action, m)
+
+    def known_mask(self, states: np.ndarray, m: int = 1) -> np.ndarray:
+        return self._model.known_mask(states, m)
+
+    def q(self, state: int) -> np.ndarray:
+        return self._model.q(state)
+
+    def greedy(self, state: int, prefer: int, rng: np.random.Generator | None = None) -> int:
+        return self._model.greedy(state, prefer, rng)
+
+
 @dataclass
 class ExplorerContext:
     """What every explorer may use: the target model, the source policy and the settings.
 
     Attributes:
-        model: the agent's target model (its rows are the prior of untried pairs).
+        model: the agent's target model (its rows are the prior of untried pairs), seen
+            through a `ModelView` (given a `TargetModel`, the context wraps it).
         source_policy: pi^S, int (S,).
         potential: maps parent states to local-goal potentials.
         optimism: "model" (untried pairs as the model predicts, except what the source wrote
@@ -56,7 +108,7 @@ class ExplorerContext:
             the epsilon-greedy explorers, Q-learning's step size.
     """
 
-    model: TargetModel
+    model: ModelView
     source_policy: np.ndarray
     potential: Callable[[np.ndarray], np.ndarray]
     optimism: str = "model"
@@ -68,6 +120,10 @@ class ExplorerContext:
     m: int = 1
     epsilon: float = 0.1
     alpha: float = 0.5
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.model, ModelView):
+            self.model = ModelView(self.model)
 
 
 class Explorer:
@@ -138,7 +194,7 @@ class RMaxExplorer(Explorer):
     def observe(self, state: int, action: int, reward: float, next_state: int, done: bool) -> None:
         """Re-solve M' if this transition changed it: a pair patched or just known, a new state."""
         model = self.ctx.model
-        visits = model.experience.visits(state, action)
+        visits = model.visits(state, action)
         if model.patched[state, action] or visits <= (self.ctx.m if model.visited[state] else model.m_new) \
                 or self.hopeful(state, action) or self.sub.to_local(next_state) is None:
             self.refresh()
@@ -220,7 +276,7 @@ class RMaxExplorer(Explorer):
         succ_p, cont, rsa = arr.succ[parent].astype(np.int64), arr.cont[parent].copy(), arr.rsa[parent].copy()
         known = self._known = model.known_mask(parent, ctx.m)
         if ctx.learned_rows == "empirical":
-            succ_p, cont, rsa = _empirical(model.experience.seen, parent, succ_p.shape[2], known, succ_p, cont, rsa)
+            succ_p, cont, rsa = _empirical(model.seen, parent, succ_p.shape[2], known, succ_p, cont, rsa)
         replaced, bonus = optimism(ctx, parent, ~known)
         allowed = np.zeros(A, bool)
         allowed[self.actions] = True
@@ -241,7 +297,7 @@ class RMaxExplorer(Explorer):
         model, sub = self.ctx.model, self.sub
         closure = np.asarray(sub.closure, dtype=np.int64)
         if self.ctx.learned_rows == "empirical":
-            seen = model.experience.seen
+            seen = model.seen
             succ = seen.succ[closure][:, self.actions]
             live = seen.count[closure][:, self.actions] > 0
         else:
@@ -284,7 +340,7 @@ def optimism(ctx: ExplorerContext, parent: np.ndarray, unknown: np.ndarray) -> t
         bonus = ctx.gamma * ctx.bound * np.where(untested_end, p, 0.0).sum(axis=2) * near[:, None]
     if ctx.opened:
         stay = np.where(succ == parent[:, None, None], p, 0.0).sum(axis=2) >= 0.5
-        seen = m.experience.seen
+        seen = m.seen
         stayed = ((seen.succ[parent] == parent[:, None, None]) & (seen.count[parent] > 0)).any(axis=2)
         replaced |= stay & ~stayed & ~m.patched[parent]
     return replaced, bonus

@@ -45,7 +45,7 @@ _DETECTOR_KEYS = ("run_cap", "confirm", "window", "threshold", "rearm", "prune")
 # `seapot experiment ablation` switches these back one at a time.
 PAPER = dict(composition="paper", optimism="bound", potential="source_value", signals=("bocpd",),
              active_epsilon=0.1, active_per="cycle", share_dynamics=False, m_new=1, target_model=False,
-             regrow=True, widen=None)
+             regrow=True, widen=None, stop=None)  # stop None: "first_goal" by the composition
 
 
 @dataclass(frozen=True)
@@ -84,6 +84,11 @@ class SeapotConfig:
         opened: where the sensor sees farther than before (something taken away): "hope"
             (one ring of hopes in the closure, with widening) or "explore" (a sub-space whose
             R-MAX values the pairs the source saw stay put at the bound).
+        stop: when exploring a sub-space ends, asked as the agent leaves its closure:
+            "first_goal" (Algorithm 1, line 11: at the first local goal reached, the paper's)
+            or "settled" (when the explorer's own rule says nothing untried could still pay;
+            an explorer that learns nothing is settled at once). None: "first_goal" under the
+            paper's composition, else "settled".
         gamma: discount.
         m: R-MAX's known threshold (the paper's 1).
         m_new: the known threshold on new ground, states the source never acted in (a removed
@@ -111,6 +116,7 @@ class SeapotConfig:
     n_max: int = 8
     widen: float | None = 0.75
     opened: str = "hope"
+    stop: str | None = None
     gamma: float = 0.95
     m: int = 1
     m_new: int = 0
@@ -128,6 +134,12 @@ class SeapotConfig:
         elsewhere; a sub-space extracted again, n one larger, when that policy leads back
         to a change; active exploration drawn once per cycle with epsilon 0.1."""
         return cls(**{**PAPER, **overrides})
+
+    @property
+    def stops_at_first_goal(self) -> bool:
+        """Whether exploring a sub-space ends at the first local goal (see `stop`)."""
+        stop = self.stop if self.stop is not None else ("first_goal" if self.composition == "paper" else "settled")
+        return stop == "first_goal"
 
     @property
     def largest_n(self) -> int:
@@ -152,6 +164,8 @@ class SeapotConfig:
         need(0.0 <= self.active_epsilon <= 1.0, f"active_epsilon must be in [0, 1], got {self.active_epsilon!r}")
         need(self.active_per in ("step", "cycle"), f"active_per must be 'step' or 'cycle', got {self.active_per!r}")
         need(isinstance(self.n_max, int) and self.n_max >= 1, f"n_max must be an int >= 1, got {self.n_max!r}")
+        need(self.stop in (None, "first_goal", "settled"),
+             f"stop must be 'first_goal', 'settled' or None, got {self.stop!r}")
         need(self.opened in ("hope", "explore"), f"opened must be 'hope' or 'explore', got {self.opened!r}")
         need(self.widen is None or (isinstance(self.widen, (int, float)) and self.widen > 0),
              f"widen must be a positive fraction or None, got {self.widen!r}")
@@ -381,7 +395,7 @@ class SeapotAgent:
         self.exploration_steps += 1
         if self.bus.active:
             self.bus.emit(ExplorationStep(self.episode, self.t, region.id, s, a, s2))
-        if (done or s2 not in region.sub) and region.settled(first_goal=self.config.composition == "paper"):
+        if (done or s2 not in region.sub) and region.settled(first_goal=self.config.stops_at_first_goal):
             self._solve(region, s2)
 
     def _solve(self, region: Region, goal: int) -> None:
@@ -439,6 +453,7 @@ class PaperSeapotConfig(SeapotConfig):
     target_model: bool = PAPER["target_model"]
     regrow: bool = PAPER["regrow"]
     widen: float | None = PAPER["widen"]
+    stop: str | None = PAPER["stop"]
 
 
 @dataclass(frozen=True)

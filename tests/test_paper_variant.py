@@ -238,3 +238,26 @@ def test_under_the_paper_rule_m_prime_is_solved_once_a_refresh(monkeypatch):
     explorer = agent.regions[0].explorer
     gap = explorer.gap  # asked: solved then, and the same as solving at once
     assert np.isfinite(gap) and gap >= -1e-9
+
+
+def test_the_stopping_rule_is_a_field_of_its_own():
+    # Algorithm 1's "until g' in G' reached" is `stop`, not a consequence of the composition:
+    # under the planning composition, stop="first_goal" ends exploring at the first local
+    # goal, and under the paper's composition stop="settled" waits for the explorer's rule.
+    assert SeapotConfig.paper().stops_at_first_goal and not SeapotConfig().stops_at_first_goal
+    assert SeapotConfig(composition="paper").stops_at_first_goal  # None: by the composition
+    assert SeapotConfig(stop="first_goal").stops_at_first_goal
+    assert not SeapotConfig.paper(stop="settled").stops_at_first_goal
+    with pytest.raises(ConfigError, match="stop must be"):
+        SeapotConfig(stop="never")
+
+    def solved(config):
+        return len(_run(config, episodes=3)[1].of("local_policy_solved"))
+
+    # The default with classic optimism is still exploring its one sub-space after 3
+    # episodes; stopping at the first local goal solves it. The paper's SEAPoT waiting for
+    # R-MAX to settle solves fewer of its sub-spaces (3 against 7).
+    assert solved(SeapotConfig(optimism="bound")) == 0
+    assert solved(SeapotConfig(optimism="bound", stop="first_goal")) == 1
+    paper = SeapotConfig.paper(active_epsilon=0.0)
+    assert solved(dataclasses.replace(paper, stop="settled")) < solved(paper)

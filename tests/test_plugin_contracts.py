@@ -156,7 +156,19 @@ class PolicyOutsideClosure(QLearningExplorer):
         return {**super().local_policy(), int(self.sub.frontier[0]): int(self.actions[0])}
 
 
+class PatchesTheModel(QLearningExplorer):
+    def observe(self, state, action, reward, next_state, done):
+        self.ctx.model.observe(state, action, reward, next_state, done)  # only the agent may
+
+
+class RewritesTheModel(QLearningExplorer):
+    def observe(self, state, action, reward, next_state, done):
+        self.ctx.model.tie = 0.0
+
+
 @pytest.mark.parametrize("broken, message", [
+    (PatchesTheModel, "has no attribute 'observe'"),
+    (RewritesTheModel, "read-only"),
     (OutOfMask, "not an int of A'"),
     (NumpyAction, "not an int of A'"),
     (NeverSettles, "not settled"),
@@ -165,7 +177,8 @@ class PolicyOutsideClosure(QLearningExplorer):
     (PolicyOutsideClosure, "outside the closure"),
 ])
 def test_the_explorer_check_rejects_a_broken_explorer(world, broken, message):
-    with pytest.raises(AssertionError, match=message):
+    # Explorers read the target model through `ModelView` (the agent alone observes and patches).
+    with pytest.raises((AssertionError, AttributeError), match=message):
         check_explorer(world, broken)
 
 
