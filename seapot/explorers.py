@@ -178,6 +178,8 @@ class RMaxExplorer(Explorer):
         self.q = np.zeros((0, ctx.model.n_actions))
         self._gap, self._pending = np.inf, None  # see `gap`
         self._hopeful = np.zeros((0, ctx.model.n_actions), bool)  # (local, action) valued above the model in the last solve
+        self._lut = np.full(ctx.model.n_states, -1, np.int64)  # see `_local_index`
+        self._in_closure = np.zeros(ctx.model.n_states, bool)  # grows with the closure
         self.refresh()
 
     def act(self, state: int, rng: np.random.Generator) -> int:
@@ -280,16 +282,23 @@ class RMaxExplorer(Explorer):
         replaced, bonus = optimism(ctx, parent, ~known)
         allowed = np.zeros(A, bool)
         allowed[self.actions] = True
-        lut = np.full(model.n_states, -1, np.int64)
-        lut[parent] = np.arange(L)
+        lut = self._local_index(parent)
         succ, cont, rsa, self._plain_cont, self._plain_rsa, hopeful = _assemble(
             succ_p, cont, rsa, replaced, bonus, allowed, float(ctx.bound), lut)
         self._hopeful = hopeful  # local indices are stable: M' only grows at the end
-        goal = ~_member(parent, sub.closure, model.n_states)
+        inside = self._in_closure  # the closure only grows, so the mask is kept and extended
+        inside[sub.closure] = True
+        goal = ~inside[parent]
         value = np.zeros(L)
         value[goal] = ctx.potential(parent[goal]) if goal.any() else 0.0
         order = np.flatnonzero(~goal).astype(np.int32)
         return planning.PlanningArrays(succ, np.ascontiguousarray(cont), rsa, order), value, hopeful
+
+    def _local_index(self, parent: np.ndarray) -> np.ndarray:
+        """Parent state -> local index in M' (-1 outside), kept between builds: M' only grows
+        at the end, so the states already indexed keep their entries."""
+        self._lut[parent] = np.arange(parent.size)
+        return self._lut
 
     def _admit_successors(self) -> None:
         """Make every next state the model now predicts from the closure part of M' (with
@@ -304,7 +313,8 @@ class RMaxExplorer(Explorer):
             succ = model.arrays.succ[closure][:, self.actions]
             live = model.prob[closure][:, self.actions] > 0
         ts = np.unique(succ[live])
-        for t in ts[~_member(ts, np.asarray(sub.parent, dtype=np.int64), model.n_states)].tolist():
+        lut = self._local_index(np.asarray(sub.parent, dtype=np.int64))
+        for t in ts[lut[ts] < 0].tolist():
             if sub.to_local(t) is None:  # (always: the look-up table only skips states in M')
                 if model.visited[t]:
                     sub.add_state(t, float(self.ctx.potential(np.array([t]))[0]))
@@ -329,11 +339,12 @@ def optimism(ctx: ExplorerContext, parent: np.ndarray, unknown: np.ndarray) -> t
     A slip tests neither.
     """
     m = ctx.model
-    succ, p, done, reward = m.src_succ[parent], m.src_prob[parent], m.src_done[parent], m.src_reward[parent]
+    succ, p = m.src_succ[parent], m.src_prob[parent]
     bonus = np.zeros(unknown.shape)
     if ctx.optimism == "bound":
         replaced = unknown.copy()
     else:
+        done, reward = m.src_done[parent], m.src_reward[parent]
         replaced = np.zeros(unknown.shape, bool)
         near = _member(parent, ctx.near, m.n_states) if ctx.near is not None else np.zeros(parent.size, bool)
         untested_end = (p > 0) & done & (reward < ctx.bound) & ~m.arrived[succ]
