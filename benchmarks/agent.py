@@ -25,9 +25,9 @@ import numpy as np
 
 import voxelhome  # noqa: F401
 from voxelhome.house import House
-from seapot.baselines.library import return_moments, start_distribution
 from seapot.driver import Driver
 from seapot.mdp import TabularMDP, solve
+from seapot.policy_evaluation import return_moments, start_distribution
 from seapot.registry import make_agent
 from seapot.potentials import SourceValuePotential
 from seapot.source import SourceKnowledge

@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 
 import voxelhome  # noqa: F401
-from seapot.baselines.library import (PolicyLibrary, busiest_cells, return_moments, start_distribution,
-                                      variant_env)
+from seapot.baselines.library import PolicyLibrary, busiest_cells, variant_env
 from seapot.driver import Driver
 from seapot.exceptions import ConfigError
 from seapot.mdp import TabularMDP, solve
+from seapot.policy_evaluation import return_moments, start_distribution
 from seapot.registry import make_agent, method_names, parse_params
 from seapot.source import SourceKnowledge
 

@@ -11,7 +11,8 @@ import pytest
 from seapot.cli import main
 from seapot.experiments.claims import CLAIMS, TASKS, Arm, MethodSpec, Options
 from seapot.experiments.report import CSV_COLUMNS
-from seapot.harness import run_jobs
+from seapot.run.pool import run_jobs
+from seapot.run.session import seeds as run_seeds
 
 TINY = ["--runs", "2", "--episodes", "3", "--no-progress"]
 
@@ -83,7 +84,7 @@ def test_process_pool_matches_one_process(tmp_path):
 
 def test_methods_share_seeds_and_runs_differ():
     a, b = _jobs(methods=("seapot", "rmax"))[0], _jobs(methods=("seapot", "rmax"))[2]
-    seeds = [j.load().seeds(j.run, j.stream) for j in (a, b, _jobs()[1])]
+    seeds = [run_seeds(j.load(), j.run, j.stream) for j in (a, b, _jobs()[1])]
     assert a.method != b.method and a.run == b.run and seeds[0] == seeds[1]
     assert seeds[0] != seeds[2]
 
@@ -158,7 +159,7 @@ def test_regret_by_n_is_optimal_times_episodes_minus_the_rewards():
 
 
 def test_runs_record_the_subspaces_each_signal_started():
-    from seapot.harness import execute
+    from seapot.run.one_run import execute
 
     job = Arm("taxi-nav", TASKS[2], MethodSpec("SEAPoT", "seapot")).jobs(Options(runs=1, episodes=3))[0]
     record = execute(job)
@@ -238,27 +239,29 @@ def test_sources_are_exact_or_learned_and_the_ablation_has_both():
 
 def test_estimated_task_difference_sees_the_far_target_as_farther():
     from seapot.experiments.claims import ESTIMATE_EPISODES, make_env, scenario
-    from seapot.harness import Job, canonical, source_knowledge
+    from seapot.run.cache import source_knowledge
+    from seapot.run.jobs import Job, canonical
     from seapot.task_difference import estimate_task_difference
 
     opt = Options(runs=1, episodes=1)
     job = Job(canonical(scenario("taxi-nav", TASKS[0], opt, source_kind="learned")), "seapot")
-    source = source_knowledge(job)
+    source = source_knowledge(job.load())
     est = {t.name: estimate_task_difference(source, make_env("taxi-nav", t, opt), ESTIMATE_EPISODES,
                                             np.random.default_rng(5)).delta for t in TASKS}
     assert est["T2"] > est["T4"] > 0
 
 
 def test_runs_of_other_code_are_run_again(tmp_path, monkeypatch):
-    import seapot.harness as harness
+    import seapot.run.cache as cache
+    from seapot.run.store import result_path
 
     jobs = _jobs(runs=1, episodes=1, methods=("rmax",))
     assert run_jobs(jobs, tmp_path, workers=1, progress=False).ran == 1
     assert run_jobs(jobs, tmp_path, workers=1, progress=False).reused == 1
-    monkeypatch.setattr(harness, "_fingerprint", "another-agent")
+    monkeypatch.setattr(cache, "_fingerprint", "another-agent")
     again = run_jobs(jobs, tmp_path, workers=1, progress=False)
     assert (again.ran, again.reused) == (1, 0)
-    assert json.loads(harness.result_path(tmp_path, jobs[0]).read_text())["code"] == "another-agent"
+    assert json.loads(result_path(tmp_path, jobs[0]).read_text())["code"] == "another-agent"
 
 
 def test_report_names_the_commit_and_a_modified_tree(monkeypatch):
@@ -298,12 +301,12 @@ def test_every_claim_analyses_and_plots_its_arms(name, tmp_path):
 def test_the_targets_optimum_is_computed_once_for_all_claims(monkeypatch, tmp_path):
     """Every claim reports the target's optimal return; one `all` computes it once per target
     (seconds each on the Minecraft-like house), whatever the source or method of the arm."""
-    import seapot.harness as harness
+    import seapot.run.cache as cache
     from seapot.experiments import claims
 
     calls = []
-    real = harness.score_policy
-    monkeypatch.setattr(harness, "score_policy", lambda job, *a, **k: calls.append(job) or real(job, *a, **k))
+    real = cache.score_policy
+    monkeypatch.setattr(cache, "score_policy", lambda job, *a, **k: calls.append(job) or real(job, *a, **k))
     monkeypatch.setattr(claims, "_OPTIMA", {})
     opt = Options(runs=1, episodes=1)
     exact = Arm("taxi", claims.TARGETS["taxi"], claims.SEAPOT).jobs(opt)[0]

@@ -22,7 +22,9 @@ from pathlib import Path
 
 import pytest
 
-from seapot import harness
+from seapot import files
+from seapot.run import store as run_store
+from seapot.run.jobs import Job
 from seapot.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -104,7 +106,7 @@ def _content(data) -> bytes:
 
 def kill_at(monkeypatch, n: int, inside: bool) -> list[str]:
     """Die at the n-th file write: inside it (half of its temporary file written) or right after it."""
-    real, written = harness.atomic_write, []
+    real, written = files.atomic_write, []
 
     def write(path, data):
         written.append(Path(path).name)
@@ -119,7 +121,7 @@ def kill_at(monkeypatch, n: int, inside: bool) -> list[str]:
             raise Killed(path)
         real(path, data)
 
-    monkeypatch.setattr(harness, "atomic_write", write)
+    monkeypatch.setattr(files, "atomic_write", write)
     return written
 
 
@@ -183,10 +185,10 @@ def test_a_first_claim_killed_in_its_runs_and_records_resumes_to_the_same_bytes(
 KILLER = """
 import os, sys
 from pathlib import Path
-from seapot import harness
+from seapot import files
 from seapot.cli import main
 
-real, target = harness.atomic_write, sys.argv[1]
+real, target = files.atomic_write, sys.argv[1]
 
 def write(path, data):
     if Path(path).name == target:  # die inside this write: half of its temporary file written
@@ -199,7 +201,7 @@ def write(path, data):
         return real(path, half)
     return real(path, data)
 
-harness.atomic_write = write
+files.atomic_write = write
 sys.exit(main(sys.argv[2:]))
 """
 
@@ -314,14 +316,14 @@ def test_a_second_run_gives_byte_identical_csvs(ref, tmp_path):
 
 def test_concurrent_writes_of_one_run_never_share_a_temporary_file(tmp_path):
     """Audit: two runs into one --out crashed on a shared runs/<key>.tmp."""
-    job = harness.Job.of({"name": "x"}, "rmax")
+    job = Job.of({"name": "x"}, "rmax")
     result = {"key": job.key, "rewards": [1.0] * 2000}
     errors = []
 
     def store():
         try:
             for _ in range(150):
-                harness._store(tmp_path, job, result)
+                run_store._store(tmp_path, job, result)
         except Exception as exc:  # noqa: BLE001 - what the old shared name raised
             errors.append(exc)
 
@@ -331,7 +333,7 @@ def test_concurrent_writes_of_one_run_never_share_a_temporary_file(tmp_path):
     for t in threads:
         t.join()
     assert not errors, errors[:1]
-    assert json.loads(harness.result_path(tmp_path, job).read_text())["key"] == job.key
+    assert json.loads(run_store.result_path(tmp_path, job).read_text())["key"] == job.key
     assert not list((tmp_path / "runs").glob("*.tmp"))
 
 

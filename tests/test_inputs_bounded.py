@@ -371,13 +371,14 @@ def test_a_scenario_agent_refuses_source_knowledge_of_another_env(tmp_path):
     import numpy as np
 
     from seapot.exceptions import ArtifactError
+    from seapot.run.session import agent_for
     from seapot.scenario import load_scenario
     from seapot.source import SourceKnowledge
 
     sc = load_scenario(FIG1)
     other = SourceKnowledge.load(_taxi_file(tmp_path))
     with pytest.raises(ArtifactError, match="another env"):
-        sc.make_agent(sc.make_env(), source=other)  # was: an agent on 2,000 states in a 100-state world
+        agent_for(sc, sc.make_env(), source=other)  # was: an agent on 2,000 states in a 100-state world
     assert isinstance(other.q, np.ndarray)
 
 

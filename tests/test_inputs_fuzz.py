@@ -117,7 +117,7 @@ def _child(path: str, out: str, conn) -> None:
         vm = next(int(line.split()[1]) * 1024 for line in f if line.startswith("VmSize:"))
     resource.setrlimit(resource.RLIMIT_AS, (vm + RUN_BYTES, vm + RUN_BYTES))
     try:
-        from seapot.scenario.runner import run_scenario
+        from seapot.run.headless import run_scenario
 
         t0 = time.perf_counter()
         with contextlib.redirect_stderr(io.StringIO()), contextlib.redirect_stdout(io.StringIO()):
@@ -153,7 +153,7 @@ FUZZ = settings(max_examples=int(os.environ.get("INPUTS_FUZZ_EXAMPLES", 40)), de
 @pytest.fixture(scope="module", autouse=True)
 def _warm():
     """Compile the numba kernels once in this process, so forked children do not each compile them."""
-    from seapot.scenario.runner import run_scenario
+    from seapot.run.headless import run_scenario
 
     run_scenario(load_scenario(FILES[0]), quick=True)
 

@@ -109,7 +109,7 @@ def test_quick_steps_are_bounded_by_the_step_limit(tmp_path, capsys):
 
 def test_quick_caps_the_source_learn_episodes(tmp_path, monkeypatch):
     from seapot import source as source_module
-    from seapot.scenario.runner import run_scenario
+    from seapot.run.headless import run_scenario
 
     path = _file(tmp_path, **{r"^\[target\]": "[source]\nlearn_episodes = 100000\n\n[target]"})
     sc = load_scenario(path)

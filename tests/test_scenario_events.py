@@ -9,7 +9,8 @@ import pytest
 
 from seapot.driver import Driver
 from seapot.events import EventBus, EventRecorder
-from seapot.scenario import EventSchedule, ScenarioEventWarning, load_scenario_text
+from seapot.run.session import EventSchedule, ScenarioEventWarning, start_run
+from seapot.scenario import load_scenario_text
 
 
 class Scripted:
@@ -157,7 +158,7 @@ def test_moving_a_carried_item_only_changes_later_episodes():
 
 def test_a_run_session_is_what_the_viewer_steps():
     sc = _scenario("[[events]]\nepisode = 0\nstep = 4\nadd = [8, 2]\n[agent]\nmethod = \"source\"\n")
-    session = sc.start_run()
+    session = start_run(sc)
     rec = EventRecorder()
     session.bus.subscribe(rec)
     for _ in range(6):

@@ -7,7 +7,8 @@ from pathlib import Path
 import pytest
 
 from seapot.cli import main
-from seapot.scenario.runner import run_scenario
+from seapot.run.headless import run_scenario
+from seapot.run.session import start_run
 from seapot.scenario import load_scenario
 
 FILES = sorted((Path(__file__).resolve().parent.parent / "scenarios").glob("*.toml"))
@@ -29,7 +30,7 @@ def test_house_scenarios_are_the_house_as_built_and_run(path):
     """The viewer's menu: each house unchanged (source = target), so the source policy just works."""
     scenario = load_scenario(path)
     assert scenario.name == path.stem and not scenario.source.edits and not scenario.target.edits
-    session = scenario.start_run(run=0)
+    session = start_run(scenario, run=0)
     reward, steps, success = session.run_episode()
     assert success and steps < session.env.unwrapped.max_steps
 

@@ -9,6 +9,8 @@ import numpy as np
 import pytest
 
 from seapot.cli import main
+from seapot.run.cache import source_knowledge
+from seapot.run.session import start_run
 from seapot.scenario import ScenarioError, load_scenario, load_scenario_text
 from seapot.source import SourceKnowledge
 
@@ -64,8 +66,8 @@ def test_valid_file_gives_target_and_source_worlds(tmp_path):
 
 def test_source_knowledge_is_exact_by_default_and_cached(tmp_path):
     sc = _load(BASE + "[source]\nadd = [4, 6]\n", tmp_path)
-    k = sc.source_knowledge()
-    assert k is sc.source_knowledge()
+    k = source_knowledge(sc)
+    assert k is source_knowledge(sc)
     exact = SourceKnowledge.from_model(sc.make_source_env(), np.random.default_rng(0))
     np.testing.assert_array_equal(k.source_policy, exact.source_policy)
     np.testing.assert_allclose(k.value, exact.value)
@@ -80,7 +82,7 @@ def test_source_can_be_learned_with_rmax(tmp_path):
         [source]
         learn_episodes = 3
     """, tmp_path)
-    k = sc.source_knowledge()
+    k = source_knowledge(sc)
     assert k.metadata["episodes"] == 3 and "exact model" not in str(k.metadata)
 
 
@@ -347,7 +349,7 @@ def test_run_reports_a_bad_file_in_one_line(tmp_path, capsys):
 
 def test_the_change_detectors_settings_come_from_the_agent_table(tmp_path):
     spec = _load(BASE + "[agent]\ndetector = { threshold = 0.8, window = 20, run_cap = 24 }\n", tmp_path)
-    session = spec.start_run(spec.method, dict(spec.params))
+    session = start_run(spec, spec.method, dict(spec.params))
     settings = session.agent.monitor.detector.settings
     assert (settings.threshold, settings.window, settings.run_cap) == (0.8, 20, 24)
     e = _error(BASE + "[agent]\ndetector = { treshold = 0.8 }\n", tmp_path)

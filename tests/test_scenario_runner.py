@@ -8,7 +8,7 @@ import textwrap
 import pytest
 
 from seapot.cli import main
-from seapot.scenario.runner import run_scenario
+from seapot.run.headless import run_scenario
 from seapot.scenario import load_scenario
 
 TAXI = """
@@ -148,12 +148,14 @@ def test_change_checks_count_from_an_event(tmp_path):
     assert origin > 0 and all(c["t"] <= origin or c["t"] > origin for c in record.changes)
 
 
-def test_seapot_run_and_experiment_jobs_are_one_harness(tmp_path):
+def test_seapot_run_and_experiment_jobs_are_one_way_of_running(tmp_path):
     """The same scenario run by `seapot run` and as experiment jobs (in worker processes that
-    load it from its tables) gives the same episodes: one harness, one seed scheme."""
+    load it from its tables) gives the same episodes: one way of running, one seed scheme."""
     import tomllib
 
-    from seapot.harness import Job, run_jobs
+    from seapot.run.jobs import Job
+    from seapot.run.pool import run_jobs
+    from seapot.run.session import seeds as run_seeds
 
     result = run_scenario(load_scenario(_file(tmp_path, TAXI)))
     data = tomllib.loads(TAXI)
@@ -165,5 +167,5 @@ def test_seapot_run_and_experiment_jobs_are_one_harness(tmp_path):
         assert got["rewards"] == result.records["seapot"][job.run].rewards
         assert got["changes"] == [{**c, "cell": list(c["cell"])} for c in result.records["seapot"][job.run].changes]
     # Methods share the run's seeds (common random numbers); runs do not.
-    seeds = [j.load().seeds(j.run, j.stream) for j in jobs]
+    seeds = [run_seeds(j.load(), j.run, j.stream) for j in jobs]
     assert seeds[0] == seeds[2] and seeds[0] != seeds[1]

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 import gymnasium as gym
 import numpy as np
 import pytest
 
 import voxelhome  # noqa: F401
 from seapot.driver import Driver
+from seapot.run.session import start_run
 from seapot.events import EventBus, EventRecorder
 from seapot.exceptions import ConfigError
 from seapot.baselines.no_transfer import NoTransfer
@@ -389,8 +391,7 @@ def test_an_optimistic_pair_once_tried_is_planned_without_its_optimism():
     from seapot.scenario import load_scenario
 
     scenario = load_scenario("scenarios/05_pick_and_place_moved_table.toml")
-    scenario.seed = 13
-    session = scenario.start_run(run=0)
+    session = start_run(dataclasses.replace(scenario, seed=13), run=0)
     steps = 0
     while True:
         session.step()
@@ -409,7 +410,7 @@ def test_a_written_off_end_is_looked_at_again_only_at_its_own_price():
 
     scenario = load_scenario("scenarios/14_malmo_cliff_walking.toml")
     for run in range(2):
-        session = scenario.start_run(run=run)
+        session = start_run(scenario, run=run)
         rewards = []
         for _ in range(3):
             session.driver.reset()

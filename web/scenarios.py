@@ -18,6 +18,7 @@ from typing import Any, NamedTuple
 import voxelhome
 from seapot.driver import Driver
 from seapot.exceptions import ConfigError
+from seapot.run import start_run
 from seapot.scenario import Scenario, load_scenario, load_scenario_dict
 from seapot.scenario.reader import apply_override
 from web.methods import method_params
@@ -70,10 +71,10 @@ class ViewerScenario:
         file_params = dict(self.file.params) if method == self.file.method else {}
         if agent_factory is None:
             # The sliders' n and active_epsilon win for SEAPoT; a baseline keeps what the file gives it.
-            session = self.file.start_run(method, {**file_params, **method_params(method, params)}, bus=bus)
+            session = start_run(self.file, method, {**file_params, **method_params(method, params)}, bus=bus)
         else:
-            session = self.file.start_run(method, bus=bus,
-                                          make_agent=lambda env: agent_factory(env, method, {**file_params, **params}))
+            session = start_run(self.file, method, bus=bus,
+                                make_agent=lambda env: agent_factory(env, method, {**file_params, **params}))
         return RunParts(session.env, session.agent, session.driver, session.schedule)
 
 

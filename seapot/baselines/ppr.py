@@ -189,7 +189,8 @@ def expected_episode_length(mdp: TabularMDP, policy: np.ndarray, start: np.ndarr
 
 def horizon_upsilon(env, source, samples: int = 1024) -> tuple[float, float]:
     """(upsilon, H): upsilon^(H (H - 1) / 2) = 1/2, H the source policy's expected episode length."""
-    from seapot.baselines.library import start_distribution, variant_env
+    from seapot.baselines.library import variant_env
+    from seapot.policy_evaluation import start_distribution
 
     try:
         start = start_distribution(variant_env(env, []), samples)

@@ -59,7 +59,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from seapot.experiments.claims import CLAIMS, Options, get_claim
-    from seapot.harness import lock_folder
+    from seapot.run.store import lock_folder
 
     if args.name == "all":
         names = list(CLAIMS)
@@ -98,7 +98,7 @@ def _say(line: str) -> None:
 def _run_locked(args: argparse.Namespace, names: list[str], opt, out: Path) -> int:
     from seapot.experiments import report
     from seapot.experiments.claims import CLAIMS, collect
-    from seapot.harness import default_workers, make_pool, run_jobs
+    from seapot.run.pool import default_workers, make_pool, run_jobs
 
     report.remove_temporaries(out)
     report.check_combined(out, _say)

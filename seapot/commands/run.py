@@ -34,7 +34,7 @@ def run(args: argparse.Namespace) -> int:
     from seapot.exceptions import ConfigError
     from seapot.scenario import load_scenario
     from seapot.scenario.limits import one_line, terminal_safe
-    from seapot.scenario.runner import run_scenario
+    from seapot.run.headless import run_scenario
 
     overrides = list(args.overrides)
     if args.seed is not None:

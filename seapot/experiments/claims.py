@@ -42,7 +42,7 @@ import numpy as np
 
 from seapot.exceptions import ConfigError
 from seapot.experiments.stats import ahead, behind, mean_ci, paired, ratio_ci, spread, verdict_text
-from seapot.harness import Job, canonical
+from seapot.run.jobs import Job, canonical
 from seapot.transfer import PAPER
 
 Cell = tuple[int, int]
@@ -114,7 +114,7 @@ def scenario(env: str, target: Variant, opt: Options, source: Variant | None = N
 
 def make_env(env: str, world: Variant, opt: Options):
     """A fresh env of `env` whose world is `world` (the scenario's target)."""
-    from seapot.harness import scenario_from
+    from seapot.run.jobs import scenario_from
 
     return scenario_from(canonical(scenario(env, world, opt))).make_env()
 STATES = {"taxi": 2000, "household": 8000, "minecraft": 63360, "taxi-nav": 100}
@@ -296,7 +296,7 @@ _OPTIMA: dict[str, float] = {}  # the target's optimal return, per target world 
 def _optimal_return(job: Job, cache_dir: str | None) -> float:
     """The optimal policy's exact expected return in the job's target; every claim of one
     `experiment all` shares it (on the Minecraft-like house it costs seconds per claim)."""
-    from seapot.harness import score_policy, target_reference
+    from seapot.run.cache import score_policy, target_reference
 
     data = json.loads(job.scenario)
     key = canonical({k: v for k, v in data.items() if k not in ("source", "agent", "name")})
@@ -319,7 +319,7 @@ def _delta(job: Job) -> int:
 def _estimated_delta(job: Job, env: str, opt: Options, cache_dir: str | None) -> int:
     """Delta between a source learned by R-MAX (whatever source the claim runs with: the paper's
     agent only has its learned model) and `ESTIMATE_EPISODES` R-MAX episodes in the target."""
-    from seapot.harness import source_knowledge
+    from seapot.run.cache import source_knowledge
     from seapot.task_difference import estimate_task_difference
 
     data = json.loads(job.scenario)
@@ -327,7 +327,7 @@ def _estimated_delta(job: Job, env: str, opt: Options, cache_dir: str | None) ->
     learned = dataclasses.replace(job, scenario=canonical(data))
     scenario = learned.load()
     rng = np.random.default_rng([scenario.seed, 5])
-    return estimate_task_difference(source_knowledge(learned, cache_dir), scenario.make_env(), ESTIMATE_EPISODES,
+    return estimate_task_difference(source_knowledge(scenario, cache_dir), scenario.make_env(), ESTIMATE_EPISODES,
                                     rng).delta
 
 

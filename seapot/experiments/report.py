@@ -12,7 +12,7 @@
 - `report.md`: each claim, its numbers, whether they support it, and the time it took.
 
 rewards.csv, summary.json and report.md are written again from `claims/` by every run. Every
-file goes through `seapot.harness.atomic_write`. A damaged file (cut, not JSON, wrong columns,
+file goes through `seapot.files.atomic_write`. A damaged file (cut, not JSON, wrong columns,
 rows that are not those its record names) is said in one line and rebuilt: a claim's CSV from its
 stored runs, the combined files from `claims/`.
 """
@@ -30,7 +30,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from seapot import harness
+from seapot import files
 from seapot.experiments.claims import (BASELINES, CLAIM1_METHODS, CLAIMS, CLOSURE_SIZES, DEFAULT, EXPLORERS,
                                        NO_SUBSPACE, RMAX, SEAPOT, STATES, TARGETS, TASK_METHODS, TASKS, ClaimData,
                                        Options)
@@ -120,8 +120,8 @@ def _write_record(out: Path, name: str, summary: dict[str, Any], options: Option
     record = {"format": RECORD_FORMAT, "claim": name,
               "options": None if options is None else _plain_options(options),
               "csv_sha256": hashlib.sha256(text.encode()).hexdigest(), "summary": summary}
-    harness.atomic_write(json_path, json.dumps(record, indent=1) + "\n")
-    harness.atomic_write(csv_path, text)
+    files.atomic_write(json_path, json.dumps(record, indent=1) + "\n")
+    files.atomic_write(csv_path, text)
     return ClaimRecord(name, summary, options, text)
 
 
@@ -238,9 +238,9 @@ def write_combined(out: Path, records: dict[str, ClaimRecord]) -> dict[str, dict
     returns the summaries."""
     kept = [records[n] for n in CLAIMS if n in records and records[n].csv is not None]
     text = "".join([",".join(CSV_COLUMNS) + "\n"] + [_csv_body(r.csv) for r in kept])
-    harness.atomic_write(out / "rewards.csv", text)
+    files.atomic_write(out / "rewards.csv", text)
     summaries = {r.name: r.summary for r in kept}
-    harness.atomic_write(out / "summary.json", json.dumps(summaries, indent=1, sort_keys=False) + "\n")
+    files.atomic_write(out / "summary.json", json.dumps(summaries, indent=1, sort_keys=False) + "\n")
     write_report(out / "report.md", summaries, out / "rewards.csv")
     return summaries
 
@@ -248,9 +248,9 @@ def write_combined(out: Path, records: dict[str, ClaimRecord]) -> dict[str, dict
 def remove_temporaries(out: Path) -> None:
     """Delete what killed writers left in a results folder (it must be locked)."""
     for folder in (out, out / CLAIMS_DIR, out / "figures"):
-        harness.remove_temporaries(folder)
+        files.remove_temporaries(folder)
     for folder in (out / "runs", out / "cache"):  # also what older seapots left there (<key>.tmp)
-        harness.remove_temporaries(folder, f"*{harness.TEMP_SUFFIX}")
+        files.remove_temporaries(folder, f"*{files.TEMP_SUFFIX}")
 
 
 def claim_summary(data: ClaimData, analysis: dict[str, Any], timing: dict[str, Any]) -> dict[str, Any]:
@@ -284,11 +284,11 @@ CODE_PATHS = ("seapot", "voxelhome", "pyproject.toml")
 
 def code_version() -> dict[str, Any]:
     """The code that ran: the git commit, whether the tree's code differs from it (and a hash of
-    that diff), and the harness's fingerprint of the package sources (what run caching keys on)."""
+    that diff), and running's fingerprint of the package sources (what run caching keys on)."""
     import hashlib
     import subprocess
 
-    from seapot.harness import code_fingerprint
+    from seapot.run.cache import code_fingerprint
 
     root = Path(__file__).resolve().parents[2]
     out: dict[str, Any] = {"commit": "unknown", "modified": None, "diff": None, "fingerprint": code_fingerprint()}
@@ -454,7 +454,7 @@ def plot_claim(data: ClaimData, analysis: dict[str, Any], path: Path) -> None:
         fig.suptitle(f"Claim 5: task difference ({env})")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    harness.atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
+    files.atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
     plt.close(fig)
 
 
@@ -551,7 +551,7 @@ def write_report(path: Path, summaries: dict[str, dict[str, Any]], csv_path: Pat
         digest = hashlib.sha256(csv_path.read_bytes()).hexdigest()
         lines += [f"`{csv_path.name}` (every episode of every run above): sha256 {digest}. The same command with "
                   "the same seed and code writes the same bytes.", ""]
-    harness.atomic_write(path, "\n".join(lines))
+    files.atomic_write(path, "\n".join(lines))
 
 
 def _time_section(summaries: dict[str, dict[str, Any]]) -> list[str]:

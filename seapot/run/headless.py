@@ -2,7 +2,7 @@
 
 `run_scenario(scenario)` runs every method of the scenario (its own, the compared ones, and
 "rmax" for one episode when a jump start is checked) for the configured runs and episodes,
-each run a `seapot.harness.Job` executed on a fresh target through a `RunSession` (so scripted
+each run a `seapot.run.jobs.Job` executed on a fresh target through a `RunSession` (so scripted
 events apply exactly as in the viewer, and seeds are those of `seapot experiment`). Every event goes
 to `events.jsonl`, tagged with its method and run (unless [run] events = false or `seapot run
 --no-events`; it stops at [run] events_max_mb, default 50 MB, with a final "events_truncated"
@@ -18,13 +18,17 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any, Callable
 
-import numpy as np
-
 from seapot.events import Event
 from seapot.files import atomic_write
-from seapot.harness import FINAL_EPISODES, RunRecord, execute
+from seapot.registry import get_method
+from seapot.run.cache import source_knowledge
+from seapot.run.expect import CheckResult, evaluate, method_metrics
+from seapot.run.jobs import job_for
+from seapot.run.one_run import execute
+from seapot.run.record import RunRecord
 from seapot.scenario.limits import terminal_safe
-from seapot.scenario.spec import METRICS, Bound, ChangeCheck, Scenario
+from seapot.scenario.spec import Scenario
+
 
 class EventFile:
     """events.jsonl, capped: past `max_bytes` nothing more is written but one final record,
@@ -73,17 +77,6 @@ class _EventLog:
     def __call__(self, e: Event) -> None:
         if self.log is not None:
             self.log.write({**self.prefix, **e.to_dict()})
-
-
-@dataclass
-class CheckResult:
-    key: str  # "expect.success_rate_at_least"
-    ok: bool
-    wanted: str
-    measured: str
-
-    def line(self) -> str:
-        return f"{'ok    ' if self.ok else 'FAILED'}  {self.key} {self.wanted}: measured {self.measured}"
 
 
 @dataclass
@@ -217,15 +210,13 @@ def _source_knowledge(scenario: Scenario, progress: bool) -> None:
 
     episodes = scenario.source.learn_episodes
     if not episodes:
-        scenario.source_knowledge()
+        source_knowledge(scenario)
         return
     with tqdm(total=episodes, unit="ep", disable=not progress, desc="learning the source", leave=False) as bar:
-        scenario.source_knowledge(on_episode=lambda i, result, agent: bar.update(1))
+        source_knowledge(scenario, on_episode=lambda i, result, agent: bar.update(1))
 
 
 def _uses_source(method: str) -> bool:
-    from seapot.registry import get_method
-
     return get_method(method).uses_source
 
 
@@ -234,79 +225,8 @@ def _one_run(scenario: Scenario, method: str, run: int, episodes: int, log, bar)
         bar.set_postfix_str(f"{method} run {run}", refresh=False)
         bar.update(1)
 
-    job = scenario.job(method, None, run, episodes)
+    job = job_for(scenario, method, None, run, episodes)
     return execute(job, scenario=scenario, listeners=[_EventLog(log, method, run)], on_episode=tick)
-
-
-def method_metrics(records: list[RunRecord], baseline: list[RunRecord] | None) -> dict[str, float | None]:
-    """The measures of METRICS for one method's runs (jump start against `baseline`'s)."""
-    rewards = [x for r in records for x in r.rewards]
-    first = float(np.mean([r.rewards[0] for r in records]))
-    out: dict[str, float | None] = {
-        "success_rate": float(np.mean([x for r in records for x in r.successes])),
-        "mean_reward": float(np.mean(rewards)),
-        "first_reward": first,
-        "final_reward": float(np.mean([np.mean(r.rewards[-FINAL_EPISODES:]) for r in records])),
-        "jump_start": None if not baseline else first - float(np.mean([r.rewards[0] for r in baseline])),
-        "changes_detected": float(np.mean([len(r.changes) for r in records])),
-        "exploration_steps": float(np.mean([r.exploration_steps for r in records]))
-        if any(r.explores for r in records) else None,
-        "mean_steps": float(np.mean([x for r in records for x in r.steps])),
-    }
-    assert set(out) == set(METRICS)
-    return out
-
-
-def evaluate(scenario: Scenario, result: ScenarioResult) -> list[CheckResult]:
-    """Every [expect] check against the measured runs."""
-    ex = scenario.expect
-    checks = [_bound(b, result, scenario.method) for b in ex.bounds]
-    for method, bounds in ex.per_method.items():
-        checks += [_bound(b, result, method, f"expect.{method}.") for b in bounds]
-    main = result.records[scenario.method]
-    if ex.local_goals_in_frontier:
-        bad, total = sum(r.goals_outside_frontier for r in main), sum(r.subspaces for r in main)
-        checks.append(CheckResult("expect.local_goals_in_frontier", bad == 0, "= true",
-                                  f"{total - bad} of {total} sub-spaces have every local goal in the frontier"))
-    if ex.exploration_in_subspace:
-        bad, total = sum(r.steps_outside_subspace for r in main), sum(r.exploration_steps for r in main)
-        checks.append(CheckResult("expect.exploration_in_subspace", bad == 0, "= true",
-                                  f"{bad} of {total} exploration steps left their sub-space"))
-    checks += [_change(c, main) for c in ex.change_detected]
-    return checks
-
-
-def _bound(b: Bound, result: ScenarioResult, method: str, prefix: str = "expect.") -> CheckResult:
-    key = prefix + b.key.split(".")[-1]
-    wanted = f"{'>=' if b.op == 'at_least' else '<='} {b.value:g} ({method})"
-    value = result.metrics(method)[b.metric]
-    if value is None:
-        why = "no rmax run to compare with" if b.metric == "jump_start" else f"{method} does not explore sub-spaces"
-        return CheckResult(key, False, wanted, f"nothing ({why})")
-    return CheckResult(key, b.holds(value), wanted, f"{value:.4g}")
-
-
-def _change(c: ChangeCheck, records: list[RunRecord]) -> CheckResult:
-    sig = f" by {c.signal}" if c.signal else ""
-    near = f" (or within {c.near} cells)" if c.near else ""
-    since = f"events[{c.after_event}]" if c.after_event is not None else "the run's start"
-    wanted = f"at ({c.cell[0]}, {c.cell[1]}){near}{sig} within {c.within_steps} steps of {since}, every run"
-    found, ok = [], True
-    for r in records:
-        origin = 0 if c.after_event is None else r.applied_events.get(c.after_event)
-        if origin is None:
-            found.append(f"run {r.run}: events[{c.after_event}] never applied")
-            ok = False
-            continue
-        hits = [ch["t"] - origin for ch in r.changes
-                if ch["t"] > origin and (c.signal is None or ch["signal"] == c.signal)
-                and abs(ch["cell"][0] - c.cell[0]) + abs(ch["cell"][1] - c.cell[1]) <= c.near]
-        if hits and hits[0] <= c.within_steps:
-            found.append(f"run {r.run}: step {hits[0]}")
-        else:
-            ok = False
-            found.append(f"run {r.run}: " + (f"only at step {hits[0]}" if hits else "never"))
-    return CheckResult(f"{c.key}", ok, wanted, "; ".join(found))
 
 
 def _record_dict(r: RunRecord) -> dict[str, Any]:

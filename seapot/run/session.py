@@ -1,4 +1,11 @@
-"""Running a scenario step by step: the scripted events applied between driver steps.
+"""One run of a scenario, step by step: its seeds, its source knowledge, its agent, and the
+scripted events applied between driver steps.
+
+Seeds: every random choice of run r comes from `SeedSequence([seed, r, crc32(stream)])`, the
+same for every method, so methods are compared on the same start states and slips where they
+act alike (common random numbers), and the same seed gives byte-identical results. The headless
+runner, the experiments and the viewer all start runs here (`start_run`), so they see the same
+run.
 
 `EventSchedule.apply_due(driver)` is called before every `driver.step()`. An event at
 (episode e, step k) applies once episode e has taken k actions, before the next one; step 0
@@ -18,16 +25,66 @@ carries it changes only where later episodes start it.
 from __future__ import annotations
 
 import warnings
+import zlib
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
 
+import numpy as np
+
 from seapot.driver import Driver
 from seapot.events import Event, EventBus
+from seapot.run.cache import source_knowledge
 from voxelhome.blocks import BLOCKS_MOVEMENT, block_id
 from voxelhome.errors import WorldEditError
 
 if TYPE_CHECKING:
     from seapot.scenario.spec import Scenario, ScriptedEvent
+
+
+# ---- seeds: the one scheme of every run, headless, in the viewer and in experiments ---------
+
+def seeds(scenario: Scenario, run: int, stream: str | None = None) -> tuple[int, int]:
+    """(env seed, agent seed) of run `run`: `SeedSequence([seed, run, crc32(stream)])`.
+
+    `stream` (default: the scenario's name) names the random stream; every method run on it
+    gets the same seeds, so methods meet the same start states and slips where they act alike
+    (common random numbers).
+    """
+    tag = zlib.crc32((stream or scenario.name).encode())
+    env_ss, agent_ss = np.random.SeedSequence([scenario.seed, run, tag]).spawn(2)
+    return int(env_ss.generate_state(1)[0]), int(agent_ss.generate_state(1)[0])
+
+
+# ---- agents ----------------------------------------------------------------------------------
+
+def agent_for(scenario: Scenario, env, method: str | None = None, params: dict[str, Any] | None = None,
+              run: int = 0, bus=None, source=None, stream: str | None = None):
+    """An agent of `method` (default: the scenario's, with its parameters) for `env`.
+
+    `source`: the source knowledge to give it (default: the scenario's, if it uses one).
+    """
+    from seapot.registry import get_method
+    from seapot.registry import make_agent as registry_agent
+
+    method = method or scenario.method
+    if params is None:
+        params = scenario.params if method == scenario.method else {}
+    if source is None and get_method(method).uses_source:
+        source = source_knowledge(scenario)
+    if source is not None and hasattr(source, "fits"):
+        source.fits(env)  # knowledge of another env would run silently wrong
+    rng = np.random.default_rng(seeds(scenario, run, stream)[1])
+    return registry_agent(method, env, source=source, rng=rng, bus=bus, **params)
+
+
+def start_run(scenario: Scenario, method: str | None = None, params: dict[str, Any] | None = None,
+              run: int = 0, bus=None, source=None, stream: str | None = None, make_agent=None) -> RunSession:
+    """A `RunSession`: target env, agent, driver and the scripted events, ready to step.
+
+    `make_agent(env)`, if given, makes the agent instead (an agent the registry does not know).
+    """
+    return RunSession(scenario, method or scenario.method, params, run, bus, source=source, stream=stream,
+                      make_agent=make_agent)
 
 
 class ScenarioEventWarning(UserWarning):
@@ -160,9 +217,9 @@ class RunSession:
         if make_agent is not None:  # someone else's agent (the viewer's injected factory)
             self.agent = make_agent(self.env)
         else:
-            self.agent = scenario.make_agent(self.env, method, params, run=run, bus=self.bus, source=source,
-                                             stream=stream)
-        self.driver = Driver(self.env, self.agent, bus=self.bus, seed=scenario.seeds(run, stream)[0])
+            self.agent = agent_for(scenario, self.env, method, params, run=run, bus=self.bus,
+                                   source=source, stream=stream)
+        self.driver = Driver(self.env, self.agent, bus=self.bus, seed=seeds(scenario, run, stream)[0])
         self.schedule = EventSchedule(scenario.events, self.bus)
 
     def step(self):

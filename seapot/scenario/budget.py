@@ -41,11 +41,12 @@ def quick_learn_episodes(learn: int | None, given: int | None) -> int | None:
     return given if given is not None else min(learn, L.QUICK_LEARN_EPISODES)
 
 
-def check_budget(sc: Scenario, learn_given: bool = False) -> None:
+def check_budget(sc: Scenario, learn_given: bool = False) -> Scenario:
     """Raise ScenarioError for a setting `run --quick` could not run within the bounds.
 
     The default quick source learning (`learn_given` False: no [run.quick] learn_episodes) is
-    not refused but shortened, in `sc.quick`, to what the step budget leaves."""
+    not refused but shortened to what the step budget leaves: the scenario returned is `sc`,
+    or a copy whose `quick` says so."""
     import dataclasses
 
     from seapot.registry import get_method
@@ -64,7 +65,7 @@ def check_budget(sc: Scenario, learn_given: bool = False) -> None:
     learn = sc.quick.learn_episodes if any(get_method(m).uses_source for m, _ in methods) else None
     if learn and not learn_given and steps + learn * max_steps > L.QUICK_MAX_STEPS:
         learn = max(1, (L.QUICK_MAX_STEPS - steps) // max_steps)
-        sc.quick = dataclasses.replace(sc.quick, learn_episodes=learn)
+        sc = dataclasses.replace(sc, quick=dataclasses.replace(sc.quick, learn_episodes=learn))
     learn_steps = (learn or 0) * max_steps
     if steps + learn_steps > L.QUICK_MAX_STEPS:
         what = f"{episodes:,} episodes x {max_steps:,} steps (the step limit)"
@@ -84,6 +85,7 @@ def check_budget(sc: Scenario, learn_given: bool = False) -> None:
     if sc.start is None:
         for label, make in (("source", sc.make_source_env), ("target", sc.make_env)):
             check_reachable(path, label, make().unwrapped)
+    return sc
 
 
 def _method(sc: Scenario, method: str, params: dict[str, Any], n_states: int, n_actions: int,

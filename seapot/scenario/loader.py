@@ -12,6 +12,7 @@ format itself is documented in docs/scenarios.md.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import os
 import re
 import textwrap
@@ -96,8 +97,7 @@ def load_scenario_dict(data: Any, path: str = "<string>", base_dir: str | os.Pat
         scenario = _Loader(data, path, base).load()
     except RecursionError:
         raise ScenarioError(path, "", "nested too deeply") from None
-    scenario.tables, scenario.base_dir = copy.deepcopy(data), base
-    return scenario
+    return dataclasses.replace(scenario, tables=copy.deepcopy(data), base_dir=base)
 
 
 class _Loader:
@@ -137,8 +137,8 @@ class _Loader:
         scenario = Scenario(Path(self.path), name, title, description.strip(), world_source, task, start,
                             env_options, source, target, events, method, params, seed, run, quick, expect, base,
                             source_world, target_world, tuple(self.warnings))
-        check_budget(scenario, self.quick_learn_given)  # what `run --quick` could not finish in bounded time and memory
-        return scenario
+        # what `run --quick` could not finish in bounded time and memory (its source learning shortened to fit)
+        return check_budget(scenario, self.quick_learn_given)
 
     # -- [world] ------------------------------------------------------------------------------
     def world(self, sec: Section, name: str):

@@ -1,22 +1,20 @@
-"""What a scenario file says, checked and ready to run: `Scenario` and its parts.
+"""What a scenario file says, checked: `Scenario` and its parts.
 
 A `Scenario` is built by `seapot.scenario.load_scenario`; everything in it has been validated
 against the worlds it describes. It makes the source and target environments (fresh copies of
-the validated worlds each time), the source knowledge, agents for any method, and a
-`RunSession` that steps a driver with the scripted events applied. The headless runner and
-the viewer both run a scenario through a `RunSession`, so they see the same run.
+the validated worlds each time). It is frozen: a run in a worker process rebuilds it from its
+tables, so a field changed in one process would silently differ in another. Running it (seeds,
+source knowledge, agents, scripted events, jobs) is `seapot.run`'s, which this package never
+imports.
 """
 
 from __future__ import annotations
 
 import copy
 import dataclasses
-import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
-
-import numpy as np
+from typing import Any
 
 from voxelhome.world import Heading, World
 
@@ -157,7 +155,7 @@ class Expectations:
         return any(b.metric == "jump_start" for b in bounds)
 
 
-@dataclass
+@dataclass(frozen=True)
 class Scenario:
     """A validated scenario file.
 
@@ -190,7 +188,6 @@ class Scenario:
     warnings: tuple[str, ...] = ()
     tables: dict[str, Any] = field(default_factory=dict, repr=False)  # what the loader read
     base_dir: Path | None = None  # where the tables' relative paths start
-    _knowledge: Any = field(default=None, repr=False)
 
     # -- environments -------------------------------------------------------------------------
     def env_kwargs(self, world: World) -> dict[str, Any]:
@@ -204,33 +201,6 @@ class Scenario:
     def make_source_env(self):
         """The source env (the world the source task was learned in), with a fresh world copy."""
         return _make(self.env_kwargs(self.source_world.copy()))
-
-    # -- agents -------------------------------------------------------------------------------
-    def source_knowledge(self, rng: np.random.Generator | None = None,
-                         on_episode: Callable | None = None):
-        """The source task's `SourceKnowledge`: exact (`SourceKnowledge.from_model`) unless
-        `[source] learn_episodes` asks for R-MAX learning (`seapot.source.learn_source`).
-
-        Without `rng` the scenario's own source generator (`source_rng`) is used and the result
-        is cached, so every run and method of a scenario shares one source.
-        """
-        from seapot.adapter import make_adapter
-        from seapot.source import SourceKnowledge, learn_source
-
-        cached = rng is None
-        if cached and self._knowledge is not None:
-            return self._knowledge
-        rng = rng if rng is not None else self.source_rng()
-        env = self.make_source_env()
-        meta = {"scenario": self.name, "file": str(self.path)}
-        if self.source.learn_episodes:
-            knowledge = learn_source(env, make_adapter(env), self.source.learn_episodes, rng,
-                                     metadata=meta, on_episode=on_episode)
-        else:
-            knowledge = SourceKnowledge.from_model(env, rng, metadata=meta)
-        if cached:
-            self._knowledge = knowledge
-        return knowledge
 
     @property
     def n_states(self) -> int:
@@ -268,63 +238,7 @@ class Scenario:
         tables = copy.deepcopy(self.tables)
         tables.setdefault("source", {})["learn_episodes"] = learn
         return dataclasses.replace(self, source=dataclasses.replace(self.source, learn_episodes=learn),
-                                   tables=tables, _knowledge=None)
-
-    # -- seeds: the one scheme of every run, headless, in the viewer and in experiments ---------
-    def source_rng(self) -> np.random.Generator:
-        """The source knowledge's generator (its sensor readings; R-MAX learning's choices)."""
-        return np.random.default_rng(self.seed)
-
-    def seeds(self, run: int, stream: str | None = None) -> tuple[int, int]:
-        """(env seed, agent seed) of run `run`: `SeedSequence([seed, run, crc32(stream)])`.
-
-        `stream` (default: the scenario's name) names the random stream; every method run on
-        it gets the same seeds, so methods meet the same start states and slips where they act
-        alike (common random numbers).
-        """
-        tag = zlib.crc32((stream or self.name).encode())
-        env_ss, agent_ss = np.random.SeedSequence([self.seed, run, tag]).spawn(2)
-        return int(env_ss.generate_state(1)[0]), int(agent_ss.generate_state(1)[0])
-
-    def make_agent(self, env, method: str | None = None, params: dict[str, Any] | None = None,
-                   run: int = 0, bus=None, source=None, stream: str | None = None):
-        """An agent of `method` (default: the scenario's, with its parameters) for `env`.
-
-        `source`: the source knowledge to give it (default: the scenario's, if it uses one).
-        """
-        from seapot.registry import get_method, make_agent
-
-        method = method or self.method
-        if params is None:
-            params = self.params if method == self.method else {}
-        if source is None and get_method(method).uses_source:
-            source = self.source_knowledge()
-        if source is not None and hasattr(source, "fits"):
-            source.fits(env)  # knowledge of another env would run silently wrong
-        rng = np.random.default_rng(self.seeds(run, stream)[1])
-        return make_agent(method, env, source=source, rng=rng, bus=bus, **params)
-
-    def start_run(self, method: str | None = None, params: dict[str, Any] | None = None,
-                  run: int = 0, bus=None, source=None, stream: str | None = None, make_agent=None):
-        """A `RunSession`: target env, agent, driver and the scripted events, ready to step.
-
-        `make_agent(env)`, if given, makes the agent instead (an agent the registry does not know).
-        """
-        from seapot.scenario.session import RunSession
-
-        return RunSession(self, method or self.method, params, run, bus, source=source, stream=stream,
-                          make_agent=make_agent)
-
-    def job(self, method: str | None = None, params: dict[str, Any] | None = None, run: int = 0,
-            episodes: int = 1, **kw: Any):
-        """A `seapot.harness.Job` for one run of `method` on this scenario (see `execute`)."""
-        from seapot.harness import Job, canonical, remember
-
-        method = method or self.method
-        job = Job(canonical(self.tables), method, None if params is None else tuple(sorted(params.items())),
-                  run, episodes, path=str(self.path), base_dir=str(self.base_dir or ""), **kw)
-        remember(job, self)
-        return job
+                                   tables=tables)
 
     # -- reporting ----------------------------------------------------------------------------
     def summary(self) -> str:
