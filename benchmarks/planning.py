@@ -34,7 +34,7 @@ import scipy.sparse as sp
 
 import voxelhome  # noqa: F401  (registers the environments)
 from seapot import planning
-from seapot.adapter import make_adapter
+from seapot.envs.contract import make_adapter
 from seapot.mdp import TabularMDP, solve
 from seapot.rmax import RMaxAgent, RMaxConfig, run_episode
 

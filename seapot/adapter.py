@@ -8,8 +8,8 @@ agents stay ignorant of what the observations look like:
 - `features(obs, info)`: the sensor readings whose history change detection watches (the
   distance sensor for voxelhome; none for FrozenLake or Taxi).
 
-`make_adapter(env)` picks one as the env's contract says (`seapot.envs.contract`, documented
-in docs/envs.md): envs that report a state index (`n_states` and `info["state"]`, voxelhome)
+`seapot.envs.contract.make_adapter(env)` picks one as the env's contract says (documented in
+docs/envs.md): envs that report a state index (`n_states` and `info["state"]`, voxelhome)
 use that; envs with a `Discrete` observation space use the observation itself; a vector sensor
 (`sensor_readings` with `info["sensor"]`) is read whole.
 """
@@ -105,30 +105,6 @@ class VectorSensorAdapter:
         except KeyError:
             raise ConfigError("the env has sensor_readings() but its info has no 'sensor' key; "
                               "report each step's reading there (docs/envs.md)") from None
-
-
-def make_adapter(env: Any, info: dict[str, Any] | None = None) -> StateAdapter:
-    """The adapter for `env`, as its contract (`seapot.envs.contract`) says.
-
-    Args:
-        env: a Gymnasium env with a `Discrete` action space (any wrappers).
-        info: an info dict from `env.reset()`, if at hand; it confirms that `info["state"]`
-            exists before the state-index adapter is chosen.
-
-    Raises:
-        ConfigError: the env has neither a state index nor a `Discrete` observation space, or
-            its action space is not `Discrete`.
-    """
-    from seapot.envs.contract import contract
-
-    return contract(env).adapter(info)
-
-
-def n_states(env: Any) -> int:
-    """The env's state count (see `seapot.envs.contract.EnvContract.n_states`)."""
-    from seapot.envs.contract import contract
-
-    return contract(env).n_states
 
 
 def n_actions(env: Any) -> int:

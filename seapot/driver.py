@@ -55,7 +55,7 @@ class Driver:
         env: a Gymnasium environment (voxelhome or any discrete one).
         agent: anything with the `Agent` methods.
         adapter: gives `state(obs, info)` and `features(obs, info)` (default:
-            `seapot.adapter.make_adapter(env)`).
+            `seapot.envs.contract.make_adapter(env)`).
         bus: where events go (a fresh one if None).
         seed: the seed of the first reset; later resets continue the env's generator.
     """

@@ -109,7 +109,7 @@ class TabularMDP:
     @classmethod
     def from_gymnasium_env(cls, env: Any) -> TabularMDP:
         """The true model of a toy-text env (FrozenLake, Taxi, CliffWalking) via `unwrapped.P`."""
-        from seapot.envs.contract import find
+        from seapot.envs.wrappers import find
 
         P = find(env, "P")
         if P is None:

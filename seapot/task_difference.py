@@ -83,7 +83,7 @@ def estimate_task_difference(source, env, episodes: int, rng: np.random.Generato
     outcome is far from an 80/20 distribution), so this estimate is biased upwards where the
     target is sampled thinly; the claims report it beside the exact Delta.
     """
-    from seapot.adapter import make_adapter
+    from seapot.envs.contract import make_adapter
     from seapot.rmax import RMaxAgent, run_episode
 
     if episodes < 1:

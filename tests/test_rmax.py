@@ -8,7 +8,7 @@ import pytest
 
 import voxelhome  # noqa: F401  (registers the environments)
 from seapot import planning
-from seapot.adapter import make_adapter
+from seapot.envs.contract import make_adapter
 from seapot.exceptions import ConfigError
 from seapot.mdp import TabularMDP, evaluate_policy, solve
 from seapot.rmax import RMaxAgent, RMaxConfig, run_episode

@@ -11,7 +11,7 @@ import pytest
 
 import voxelhome  # noqa: F401  (registers the environments)
 from seapot import cli
-from seapot.adapter import make_adapter
+from seapot.envs.contract import make_adapter
 from seapot.exceptions import ArtifactError
 from seapot.mdp import TabularMDP
 from seapot.rmax import RMaxAgent, RMaxConfig

@@ -25,7 +25,8 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from seapot.adapter import n_actions, n_states
+from seapot.adapter import n_actions
+from seapot.envs.contract import n_states
 from seapot.baselines.common import initial_value, task_actions
 from seapot.baselines.qtable import QTable
 from seapot.exceptions import ConfigError

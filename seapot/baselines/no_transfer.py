@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from seapot.adapter import n_actions, n_states
+from seapot.adapter import n_actions
+from seapot.envs.contract import n_states
 from seapot.baselines.common import action_mask
 from seapot.rmax import RMaxAgent, RMaxConfig
 

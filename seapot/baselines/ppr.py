@@ -43,10 +43,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from seapot.adapter import n_actions, n_states
+from seapot.adapter import n_actions
 from seapot.baselines.common import initial_value, task_actions
 from seapot.baselines.qtable import QTable
-from seapot.envs.contract import contract
+from seapot.envs.contract import contract, n_states
 from seapot.exceptions import ConfigError
 from seapot.mdp import TabularMDP
 

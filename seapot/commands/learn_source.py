@@ -40,7 +40,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from seapot.adapter import make_adapter
+    from seapot.envs.contract import make_adapter
     from seapot.rmax import RMaxConfig
     from seapot.source import learn_source
 

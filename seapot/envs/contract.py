@@ -28,39 +28,13 @@ supplies their goal states, step rewards and navigation actions.
 
 from __future__ import annotations
 
-import inspect
 from typing import Any, Callable
 
 import numpy as np
 from gymnasium import spaces
 
+from seapot.envs.wrappers import _MISSING, find, wrapper_chain  # noqa: F401 (find, wrapper_chain: seapot.envs's)
 from seapot.exceptions import ConfigError
-
-_MISSING = object()
-
-
-def wrapper_chain(env: Any) -> list[Any]:
-    """The env and every env it wraps, outermost first."""
-    chain, seen = [], set()
-    while env is not None and id(env) not in seen:
-        chain.append(env)
-        seen.add(id(env))
-        env = getattr(env, "env", None) if _has(env, "env") else None
-    return chain
-
-
-def _has(obj: Any, name: str) -> bool:
-    """Whether `obj` itself defines `name` (no `__getattr__` forwarding, no lookup down a chain)."""
-    return inspect.getattr_static(obj, name, _MISSING) is not _MISSING
-
-
-def find(env: Any, name: str, default: Any = None) -> Any:
-    """`name` from the first layer of the wrapper chain that defines it, else `default`."""
-    for layer in wrapper_chain(env):
-        if _has(layer, name):
-            return getattr(layer, name)
-    return default
-
 
 def _spec(env: Any) -> Any:
     """The env's spec, read off the base env (a wrapper's `spec` deep-copies its kwargs)."""
@@ -300,3 +274,23 @@ class EnvContract:
 def contract(env: Any) -> EnvContract:
     """The contract of `env` (None: an env-less agent's defaults)."""
     return env if isinstance(env, EnvContract) else EnvContract(env)
+
+
+def make_adapter(env: Any, info: dict[str, Any] | None = None):
+    """The `seapot.adapter.StateAdapter` for `env`, as its contract says.
+
+    Args:
+        env: a Gymnasium env with a `Discrete` action space (any wrappers).
+        info: an info dict from `env.reset()`, if at hand; it confirms that `info["state"]`
+            exists before the state-index adapter is chosen.
+
+    Raises:
+        ConfigError: the env has neither a state index nor a `Discrete` observation space, or
+            its action space is not `Discrete`.
+    """
+    return contract(env).adapter(info)
+
+
+def n_states(env: Any) -> int:
+    """The env's state count (see `EnvContract.n_states`)."""
+    return contract(env).n_states

@@ -24,7 +24,7 @@ def source_rng(scenario: Scenario) -> np.random.Generator:
 def build_source_knowledge(scenario: Scenario, rng: np.random.Generator | None = None,
                            on_episode: Callable | None = None):
     """The source task's `SourceKnowledge` (without `rng`: from `source_rng(scenario)`)."""
-    from seapot.adapter import make_adapter
+    from seapot.envs.contract import make_adapter
     from seapot.source import SourceKnowledge, learn_source
 
     rng = rng if rng is not None else source_rng(scenario)
