@@ -37,13 +37,24 @@ def load(entry: str | Any) -> Any:
 
 @dataclasses.dataclass(frozen=True)
 class Method:
-    """A method: its title, parameters dataclass and builder (entry points or objects)."""
+    """A method: its title, parameters dataclass and builder (entry points or objects), and what
+    running it needs, so that no code tests a method's name.
+
+    Attributes:
+        uses_source: it is given the source task's `SourceKnowledge`.
+        uses_library: it is given Bayesian policy reuse's `PolicyLibrary` instead (the source
+            world and the job's library worlds, solved and cross-scored).
+        job_cost: a rough cost per state and episode, relative to acting in a model it is
+            given; it only orders jobs (longest first), never changes a result.
+    """
 
     name: str
     title: str
     params: str | type
     build: str | Builder
     uses_source: bool = True
+    uses_library: bool = False
+    job_cost: float = 8.0  # learning much of the task afresh
 
     @property
     def params_class(self) -> type:
@@ -62,8 +73,11 @@ def register(method: Method) -> None:
     REGISTRY[method.name] = method
 
 
+# job_cost 1: the method acts mostly in what it is given. seapot-paper and no_subspace keep the
+# default 8 the job order has always given them.
 for _method in (
-    Method("seapot", "SEAPoT (selective exploration)", "seapot.transfer:SeapotConfig", "seapot.transfer:build"),
+    Method("seapot", "SEAPoT (selective exploration)", "seapot.transfer:SeapotConfig", "seapot.transfer:build",
+           job_cost=1.0),
     Method("seapot-paper", "SEAPoT as the paper describes it", "seapot.transfer:PaperSeapotConfig",
            "seapot.transfer:build"),
     Method("no_subspace", "SEAPoT's target model and planning, no sub-spaces",
@@ -71,16 +85,18 @@ for _method in (
     Method("rmax", "R-MAX, no transfer", "seapot.rmax:RMaxConfig", "seapot.baselines.no_transfer:build",
            uses_source=False),
     Method("source", "source policy, never adapted", "seapot.baselines.source_policy:SourcePolicyConfig",
-           "seapot.baselines.source_policy:build"),
+           "seapot.baselines.source_policy:build", job_cost=1.0),
     Method("ppr", "probabilistic policy reuse (PRQ-learning)", "seapot.baselines.ppr:PPRConfig",
            "seapot.baselines.ppr:build"),
     Method("rs", "policy transfer with reward shaping", "seapot.baselines.reward_shaping:RewardShapingConfig",
            "seapot.baselines.reward_shaping:build"),
-    Method("bpr", "Bayesian policy reuse (BPR-EI)", "seapot.baselines.bpr:BPRConfig", "seapot.baselines.bpr:build"),
+    Method("bpr", "Bayesian policy reuse (BPR-EI)", "seapot.baselines.bpr:BPRConfig", "seapot.baselines.bpr:build",
+           uses_library=True, job_cost=1.0),
     Method("dyna-q", "Dyna-Q, no transfer", "seapot.baselines.dyna_q:DynaQConfig", "seapot.baselines.dyna_q:build",
            uses_source=False),
     Method("model_transfer", "model transfer: source model patched, global replanning",
-           "seapot.baselines.model_transfer:ModelTransferConfig", "seapot.baselines.model_transfer:build"),
+           "seapot.baselines.model_transfer:ModelTransferConfig", "seapot.baselines.model_transfer:build",
+           job_cost=1.0),
 ):
     register(_method)
 

@@ -59,3 +59,52 @@ def test_no_import_order_hides_a_method(first):
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert set(out.strip().split(",")) == {"seapot", "seapot-paper", "no_subspace", "rmax", "source", "ppr", "rs", "bpr", "dyna-q",
                                            "model_transfer"}
+
+
+
+def _renamed(monkeypatch, name: str, new: str, given: list | None = None):
+    """`name` registered again as `new`; its builder notes the source each agent is given."""
+    import dataclasses
+
+    from seapot import registry
+
+    method = registry.get_method(name)
+    build = method.builder
+    if given is not None:
+        def build(env, source, *rest):
+            given.append(source)
+            return method.builder(env, source, *rest)
+    monkeypatch.setitem(registry.REGISTRY, new, dataclasses.replace(method, name=new, build=build))
+
+
+def test_what_running_gives_a_method_is_the_registrys_word_not_its_name(monkeypatch, tmp_path):
+    """A method is given BPR's library or the source knowledge because the registry says it
+    uses one, whatever its name."""
+    from seapot.baselines.library import PolicyLibrary
+    from seapot.experiments.claims import LIBRARY, TASKS, Arm, MethodSpec, Options
+    from seapot.run.cache import prepare
+    from seapot.run.one_run import execute
+    from seapot.source import SourceKnowledge
+
+    given: list = []
+    _renamed(monkeypatch, "bpr", "bpr-again", given)
+    _renamed(monkeypatch, "ppr", "ppr-again", given)
+    opt = Options(runs=1, episodes=1)
+    job = Arm("taxi", TASKS[0], MethodSpec("again", "bpr-again"), library=LIBRARY["taxi"]).jobs(opt)[0]
+    prepare([job], str(tmp_path))
+    assert [p.name.split("-")[0] for p in tmp_path.iterdir()] == ["library"]
+    execute(job, str(tmp_path))
+    assert isinstance(given[0], PolicyLibrary) and given[0].size == 1 + len(job.library)
+    execute(Arm("taxi", TASKS[0], MethodSpec("again", "ppr-again")).jobs(opt)[0])
+    assert isinstance(given[1], SourceKnowledge)
+
+
+def test_job_order_follows_each_methods_cost(monkeypatch):
+    from seapot.experiments.claims import TASKS, Arm, MethodSpec, Options
+
+    _renamed(monkeypatch, "seapot", "seapot-again")
+    opt = Options(runs=1, episodes=2)
+    cost = {m: Arm("taxi-nav", TASKS[0], MethodSpec(m, m)).jobs(opt)[0].cost()
+            for m in ("seapot", "seapot-again", "rmax", "bpr", "seapot-paper")}
+    assert cost["seapot-again"] == cost["seapot"] == cost["bpr"] == 100 * 2
+    assert cost["rmax"] == cost["seapot-paper"] == 8 * 100 * 2

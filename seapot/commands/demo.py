@@ -55,12 +55,12 @@ def run(args: argparse.Namespace) -> int:
     print(f"{args.env}: {base.n_states:,} states. The source task is solved on the unchanged home.")
     print(f"The target home has obstacles at {cells}.\n")
     totals = {}
-    for method in ("seapot", "rmax"):
+    for method, narrate in (("seapot", True), ("rmax", False)):
         env = gym.make(args.env)
         for x, y in cells:
             env.unwrapped.world.place(x, y)
         bus = EventBus()
-        if method == "seapot":
+        if narrate:
             bus.subscribe(lambda e: _narrate(e, where) if e.episode < args.explain else None)
         agent = make_agent(method, env, source=source, seed=args.seed, bus=bus)
         driver = Driver(env, agent, bus=bus, seed=args.seed)

@@ -42,6 +42,7 @@ import numpy as np
 
 from seapot.exceptions import ConfigError
 from seapot.experiments.stats import ahead, behind, mean_ci, paired, ratio_ci, spread, verdict_text
+from seapot.registry import get_method
 from seapot.run.jobs import Job, canonical
 from seapot.transfer import PAPER
 
@@ -581,7 +582,7 @@ REMOVED_METHODS = (*TRANSFER, MODEL_TRANSFER)
 
 
 def _baseline_arms(envs: tuple[str, ...]) -> list[Arm]:
-    return ([Arm(env, TARGETS[env], m, evaluate=True, library=LIBRARY[env] if m.method == "bpr" else ())
+    return ([Arm(env, TARGETS[env], m, evaluate=True, library=LIBRARY[env] if get_method(m.method).uses_library else ())
              for env in envs for m in BASELINES]
             + [Arm(env, REMOVED[env], m, evaluate=True, source=TARGETS[env])
                for env in envs for m in REMOVED_METHODS])

@@ -188,5 +188,5 @@ def _uses_source(job: Job) -> bool:
 
 
 def _uses_library(job: Job) -> bool:
-    return job.method == "bpr"
+    return get_method(job.method).uses_library
 

@@ -63,9 +63,10 @@ class Job:
         return scenario_from(self.scenario, self.path, self.base_dir)
 
     def cost(self) -> float:
-        """A rough relative cost, to start long jobs first (state count x learning from scratch)."""
-        scratch = 1.0 if self.method in ("seapot", "source", "bpr", "model_transfer") else 8.0
-        return float(self.load().n_states) * scratch * self.episodes
+        """A rough relative cost, to start long jobs first (state count x the method's `job_cost`)."""
+        from seapot.registry import get_method
+
+        return float(self.load().n_states) * get_method(self.method).job_cost * self.episodes
 
 
 def canonical(data: Any) -> str:

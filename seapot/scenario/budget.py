@@ -91,6 +91,8 @@ def check_budget(sc: Scenario, learn_given: bool = False) -> Scenario:
 def _method(sc: Scenario, method: str, params: dict[str, Any], n_states: int, n_actions: int,
             steps: int, path: str) -> int:
     """Check one method's parameters; returns the memory they add (bytes)."""
+    from seapot.registry import get_method
+
     extra = 0
     planning = params.get("planning_steps")
     if planning is not None:
@@ -115,7 +117,7 @@ def _method(sc: Scenario, method: str, params: dict[str, Any], n_states: int, n_
     if library is not None and library > L.MAX_LIBRARY_SIZE:
         raise ScenarioError(path, "agent.library_size", f"{library:,} source worlds to solve; at most "
                             f"{L.MAX_LIBRARY_SIZE}")
-    if method == "bpr":
+    if get_method(method).uses_library:
         extra += int(library or 4) * n_states * L.BYTES_PER_LIBRARY_STATE
     detector = params.get("detector")
     if _uses_detector(method, params):
