@@ -155,7 +155,7 @@ def parse_params(name: str, params: dict[str, Any]) -> Any:
 
 
 def make_agent(name: str, env, *, source=None, seed: int = 0, bus=None,
-               rng: np.random.Generator | None = None, **params):
+               rng: np.random.Generator | None = None, config: Any = None, **params):
     """An agent of method `name` for `env`.
 
     Args:
@@ -166,10 +166,17 @@ def make_agent(name: str, env, *, source=None, seed: int = 0, bus=None,
         seed: seeds the agent's generator when `rng` is not given.
         bus: where the agent reports its decisions (SEAPoT's events).
         rng: the agent's generator.
+        config: the method's parameters already parsed (`parse_params`), instead of `params`.
         **params: the method's parameters (see its dataclass).
     """
     method = get_method(name)
-    config = parse_params(name, params)
+    if config is None:
+        config = parse_params(name, params)
+    elif params:
+        raise ConfigError(f"method {name!r}: give its parameters parsed (config) or as keywords, not both")
+    elif not isinstance(config, method.params_class):
+        raise ConfigError(f"method {name!r}: config is a {type(config).__name__}, not its "
+                          f"{method.params_class.__name__}")
     rng = rng if rng is not None else np.random.default_rng(seed)
     if method.uses_source and source is None:
         from seapot.source import SourceKnowledge

@@ -354,3 +354,19 @@ def test_the_change_detectors_settings_come_from_the_agent_table(tmp_path):
     assert (settings.threshold, settings.window, settings.run_cap) == (0.8, 20, 24)
     e = _error(BASE + "[agent]\ndetector = { treshold = 0.8 }\n", tmp_path)
     assert e.key == "agent.detector" and "detector has no setting ['treshold']" in str(e), str(e)
+
+
+def test_agent_settings_are_parsed_once_at_load_and_the_parsed_config_runs(tmp_path, monkeypatch):
+    """[agent] is checked through the registry when the file loads; a run of the file's method
+    uses that typed config instead of parsing the table again."""
+    from seapot import registry
+
+    calls = []
+    real = registry.parse_params
+    monkeypatch.setattr(registry, "parse_params", lambda *a: calls.append(a[0]) or real(*a))
+    sc = _load(BASE + "[agent]\nmethod = \"seapot\"\nn = 2\n", tmp_path)
+    assert calls == ["seapot"] and sc.config.n == 2
+    session = start_run(sc)
+    assert calls == ["seapot"] and session.agent.config is sc.config
+    start_run(sc, "seapot", {"n": 3})  # other parameters are parsed, as before
+    assert calls == ["seapot", "seapot"]

@@ -67,14 +67,17 @@ def agent_for(scenario: Scenario, env, method: str | None = None, params: dict[s
     from seapot.registry import make_agent as registry_agent
 
     method = method or scenario.method
-    if params is None:
+    config = None
+    if params is None and method == scenario.method and scenario.config is not None:
+        config, params = scenario.config, {}  # [agent] as the loader parsed it, once
+    elif params is None:
         params = scenario.params if method == scenario.method else {}
     if source is None and get_method(method).uses_source:
         source = source_knowledge(scenario)
     if source is not None and hasattr(source, "fits"):
         source.fits(env)  # knowledge of another env would run silently wrong
     rng = np.random.default_rng(seeds(scenario, run, stream)[1])
-    return registry_agent(method, env, source=source, rng=rng, bus=bus, **params)
+    return registry_agent(method, env, source=source, rng=rng, bus=bus, config=config, **params)
 
 
 def start_run(scenario: Scenario, method: str | None = None, params: dict[str, Any] | None = None,

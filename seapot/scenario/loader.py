@@ -128,7 +128,7 @@ class _Loader:
         target = self.difference(top.table("target", {}), "target", base, start, places)
         source_world = source.apply(base.copy())
         target_world = target.apply(base.copy())
-        method, params, seed = self.agent(top.table("agent", {}))
+        method, params, seed, config = self.agent(top.table("agent", {}))
         run, quick = self.run_settings(top.table("run", {}), method, source.learn_episodes)
         events = self.events(top.array("events", []), target_world, task, start, places, run, quick)
         expect = self.expectations(top.table("expect", {}), method, run, events, target_world)
@@ -136,7 +136,7 @@ class _Loader:
             self.check_task(label, world, task, start, env_options)
         scenario = Scenario(Path(self.path), name, title, description.strip(), world_source, task, start,
                             env_options, source, target, events, method, params, seed, run, quick, expect, base,
-                            source_world, target_world, tuple(self.warnings))
+                            source_world, target_world, tuple(self.warnings), config=config)
         # what `run --quick` could not finish in bounded time and memory (its source learning shortened to fit)
         return check_budget(scenario, self.quick_learn_given)
 
@@ -520,11 +520,11 @@ class _Loader:
         for key, value in params.items():
             _check_param(sec, key, value, fields[key].default)
         try:
-            parse_params(method, params)
+            config = parse_params(method, params)  # kept: a run of the file's method parses nothing again
         except ConfigError as exc:
             key = next((k for k in params if repr(k) in str(exc) or f" {k} " in f" {exc} "), None)
             raise ScenarioError(self.path, sec.sub(key) if key else "agent", str(exc)) from None
-        return method, params, seed
+        return method, params, seed, config
 
     # -- [run] --------------------------------------------------------------------------------
     def run_settings(self, sec: Any, method: str, learn: int | None):

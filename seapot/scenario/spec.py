@@ -188,6 +188,7 @@ class Scenario:
     warnings: tuple[str, ...] = ()
     tables: dict[str, Any] = field(default_factory=dict, repr=False)  # what the loader read
     base_dir: Path | None = None  # where the tables' relative paths start
+    config: Any = None  # `params` as the registry parsed them, at load (replace both or neither)
 
     # -- environments -------------------------------------------------------------------------
     def env_kwargs(self, world: World) -> dict[str, Any]:
