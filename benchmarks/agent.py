@@ -362,7 +362,7 @@ def blocked_table(methods: list[str], seeds: int, cases: list[Case] | None = Non
 def sofa_table(methods: list[str], seeds: int, episodes: int) -> None:
     """(b) Where learning ends: the last episodes and the final policy, exactly."""
     from seapot.experiments.claims import converged
-    from seapot.harness import final_policy
+    from seapot.run.record import final_policy
 
     case = sofa_case()
     source, ref = case.source(), reference(case)
@@ -416,7 +416,7 @@ def long_table(label: str, case: Case, methods: list[str], seeds: int, episodes:
     """(d), (e), (g): whole runs in a target where something was taken away: the average, the
     first 5 and last 10 episodes, the final policy's exact value, the worst run, and the
     episode the agent first went through a freed cell."""
-    from seapot.harness import final_policy
+    from seapot.run.record import final_policy
 
     source, ref = case.source(), reference(case)
     opt = ref.value(ref.policy)

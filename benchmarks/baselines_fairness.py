@@ -75,7 +75,8 @@ def summarise(results: list[dict]) -> dict[str, tuple[float, float]]:
 
 
 def main() -> None:
-    from seapot.harness import Job, run_jobs
+    from seapot.run.jobs import Job
+    from seapot.run.pool import run_jobs
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=10)

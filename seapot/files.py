@@ -2,7 +2,7 @@
 
 Results, caches and source knowledge are read again by later runs: a process killed in the
 middle of a write must leave the old file or the new one, never a cut one. This module imports
-nothing of seapot, so the agent core (`seapot.source`), the scenario runner and the harness can
+nothing of seapot, so the agent core (`seapot.source`) and running (`seapot.run`) can
 all use it.
 """
 

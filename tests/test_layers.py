@@ -115,7 +115,7 @@ def test_no_import_loop_among_seapot_modules(graph):
     seapot = {m: {t for t in ts if _inside(t, ["seapot"]) and t in graph and t != m}
               for m, ts in graph.items() if _inside(m, ["seapot"])}
     loops = _cycles(seapot)
-    assert loops == [], "import loops: " + "; ".join(" -> ".join(c + [c[0]]) for c in loops)
+    assert loops == [], "modules importing each other round a loop: " + "; ".join(", ".join(c) for c in loops)
 
 
 def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:

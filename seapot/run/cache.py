@@ -175,18 +175,10 @@ def score_policy(job: Job, policy: np.ndarray, cache_dir: str | None = None) -> 
 def prepare(jobs: Iterable[Job], cache_dir: str | None) -> None:
     """Build the shared artifacts the jobs need once, before they are handed out."""
     for job in jobs:
-        if _uses_library(job):
+        method = get_method(job.method)
+        if method.uses_library:
             policy_library(job, cache_dir)
-        elif _uses_source(job):
+        elif method.uses_source:
             source_knowledge(job.load(), cache_dir)
         if job.evaluate:
             target_reference(job, cache_dir)
-
-
-def _uses_source(job: Job) -> bool:
-    return get_method(job.method).uses_source
-
-
-def _uses_library(job: Job) -> bool:
-    return get_method(job.method).uses_library
-

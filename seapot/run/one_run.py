@@ -11,7 +11,8 @@ import time
 from typing import Any, Callable, Sequence
 
 from seapot.events import Event, EventBus
-from seapot.run.cache import _uses_library, _uses_source, policy_library, score_policy, source_knowledge
+from seapot.registry import get_method
+from seapot.run.cache import policy_library, score_policy, source_knowledge
 from seapot.run.jobs import Job
 from seapot.run.record import Collector, RunRecord, final_policy
 from seapot.run.session import start_run
@@ -31,10 +32,10 @@ def execute(job: Job, cache_dir: str | None = None, *, scenario=None,
     """
     t0 = time.perf_counter()
     scenario = scenario if scenario is not None else job.load()
-    source = None
-    if _uses_library(job):
+    source, method = None, get_method(job.method)
+    if method.uses_library:
         source = policy_library(job, cache_dir)
-    elif _uses_source(job):
+    elif method.uses_source:
         source = source_knowledge(scenario, cache_dir)
     bus = EventBus()
     params = None if job.params is None else dict(job.params)
