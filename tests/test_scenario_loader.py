@@ -370,3 +370,14 @@ def test_agent_settings_are_parsed_once_at_load_and_the_parsed_config_runs(tmp_p
     assert calls == ["seapot"] and session.agent.config is sc.config
     start_run(sc, "seapot", {"n": 3})  # other parameters are parsed, as before
     assert calls == ["seapot", "seapot"]
+
+
+def test_a_scenario_is_frozen(tmp_path):
+    """A worker rebuilds the scenario from its tables: a field changed in one process would
+    silently differ there, so none can be changed in place."""
+    import dataclasses
+
+    sc = _load(BASE, tmp_path)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        sc.seed = 13
+    assert dataclasses.replace(sc, seed=13).seed == 13 and sc.seed == 0
