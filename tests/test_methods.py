@@ -82,10 +82,12 @@ def test_what_running_gives_a_method_is_the_registrys_word_not_its_name(monkeypa
     uses one, whatever its name."""
     from seapot.baselines.library import PolicyLibrary
     from seapot.experiments.claims import LIBRARY, TASKS, Arm, MethodSpec, Options
+    from seapot.run import cache
     from seapot.run.cache import prepare
     from seapot.run.one_run import execute
     from seapot.source import SourceKnowledge
 
+    monkeypatch.setattr(cache, "_memo", {})  # built here, not by an earlier test of this process
     given: list = []
     _renamed(monkeypatch, "bpr", "bpr-again", given)
     _renamed(monkeypatch, "ppr", "ppr-again", given)
