@@ -458,7 +458,9 @@ def test_a_run_that_keeps_failing_is_paused_and_play_tries_again(capfd):
     with _flaky_app(lambda calls: 5 <= calls <= 7) as app:
         app.start(port=0)
         wait_until(lambda: not app.playing, what="the pause after three failures")
-        assert "3 times in 10 s: paused; press Play to try again" in app.readout.log_markdown()
+        # the runner pauses first and writes its note next: wait for the note, do not race it
+        wait_until(lambda: "3 times in 10 s: paused; press Play to try again" in app.readout.log_markdown(),
+                   what="the note of the pause")
         assert app.runner.thread.is_alive()
         app.play()
         steps = app.snapshot()["total_steps"]
