@@ -9,6 +9,8 @@ import numpy as np
 import pytest
 
 from seapot.cli import main
+from seapot.run.cache import source_knowledge
+from seapot.run.session import start_run
 from seapot.scenario import ScenarioError, load_scenario, load_scenario_text
 from seapot.source import SourceKnowledge
 
@@ -64,8 +66,8 @@ def test_valid_file_gives_target_and_source_worlds(tmp_path):
 
 def test_source_knowledge_is_exact_by_default_and_cached(tmp_path):
     sc = _load(BASE + "[source]\nadd = [4, 6]\n", tmp_path)
-    k = sc.source_knowledge()
-    assert k is sc.source_knowledge()
+    k = source_knowledge(sc)
+    assert k is source_knowledge(sc)
     exact = SourceKnowledge.from_model(sc.make_source_env(), np.random.default_rng(0))
     np.testing.assert_array_equal(k.source_policy, exact.source_policy)
     np.testing.assert_allclose(k.value, exact.value)
@@ -80,7 +82,7 @@ def test_source_can_be_learned_with_rmax(tmp_path):
         [source]
         learn_episodes = 3
     """, tmp_path)
-    k = sc.source_knowledge()
+    k = source_knowledge(sc)
     assert k.metadata["episodes"] == 3 and "exact model" not in str(k.metadata)
 
 
@@ -347,8 +349,35 @@ def test_run_reports_a_bad_file_in_one_line(tmp_path, capsys):
 
 def test_the_change_detectors_settings_come_from_the_agent_table(tmp_path):
     spec = _load(BASE + "[agent]\ndetector = { threshold = 0.8, window = 20, run_cap = 24 }\n", tmp_path)
-    session = spec.start_run(spec.method, dict(spec.params))
+    session = start_run(spec, spec.method, dict(spec.params))
     settings = session.agent.monitor.detector.settings
     assert (settings.threshold, settings.window, settings.run_cap) == (0.8, 20, 24)
     e = _error(BASE + "[agent]\ndetector = { treshold = 0.8 }\n", tmp_path)
     assert e.key == "agent.detector" and "detector has no setting ['treshold']" in str(e), str(e)
+
+
+def test_agent_settings_are_parsed_once_at_load_and_the_parsed_config_runs(tmp_path, monkeypatch):
+    """[agent] is checked through the registry when the file loads; a run of the file's method
+    uses that typed config instead of parsing the table again."""
+    from seapot import registry
+
+    calls = []
+    real = registry.parse_params
+    monkeypatch.setattr(registry, "parse_params", lambda *a: calls.append(a[0]) or real(*a))
+    sc = _load(BASE + "[agent]\nmethod = \"seapot\"\nn = 2\n", tmp_path)
+    assert calls == ["seapot"] and sc.config.n == 2
+    session = start_run(sc)
+    assert calls == ["seapot"] and session.agent.config is sc.config
+    start_run(sc, "seapot", {"n": 3})  # other parameters are parsed, as before
+    assert calls == ["seapot", "seapot"]
+
+
+def test_a_scenario_is_frozen(tmp_path):
+    """A worker rebuilds the scenario from its tables: a field changed in one process would
+    silently differ there, so none can be changed in place."""
+    import dataclasses
+
+    sc = _load(BASE, tmp_path)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        sc.seed = 13
+    assert dataclasses.replace(sc, seed=13).seed == 13 and sc.seed == 0
