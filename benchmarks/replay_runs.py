@@ -18,7 +18,8 @@ import pstats
 import time
 from pathlib import Path
 
-from seapot import harness
+from seapot.run.jobs import Job
+from seapot.run.one_run import run_job
 
 _VOLATILE = ("seconds", "code", "key", "job")
 
@@ -33,7 +34,7 @@ def stored_runs(out: Path, method: str | None, scenario: str | None, runs: set[i
             continue
         job["params"] = None if job["params"] is None else tuple(tuple(p) for p in job["params"])
         job["library"] = tuple(tuple(x) for x in job["library"])
-        yield record, harness.Job(**job)
+        yield record, Job(**job)
 
 
 def main() -> None:
@@ -51,11 +52,11 @@ def main() -> None:
     if not picked:
         raise SystemExit(f"no stored run in {args.out}/runs matches")
     for record, job in picked:
-        harness.run_job(job, args.cache)  # sources, optima and compiled code first
+        run_job(job, args.cache)  # sources, optima and compiled code first
         profile = cProfile.Profile()
         start = time.perf_counter()
         profile.enable()
-        result = harness.run_job(job, args.cache)
+        result = run_job(job, args.cache)
         profile.disable()
         seconds = time.perf_counter() - start
         same = all(result.get(k) == record.get(k) for k in set(result) | set(record) if k not in _VOLATILE)
