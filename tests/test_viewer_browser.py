@@ -32,6 +32,7 @@ from web.scene import CHANGE_COLOR, source_arrays  # noqa: E402
 FLAGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
          "--disable-sync", "--no-first-run", "--disable-quic"]
 VIEWPORT = {"width": 900, "height": 600}
+PAGE = (VIEWPORT["width"], VIEWPORT["height"])  # the canvas fills the page
 READY = """() => {
   const m = window.__viserMutable, p = window.__viserPointer, t = window.__viserSceneTree;
   return !!(m && p && t && m.camera && m.nodeRefFromName['/house/mesh'] && p.hasSceneClickFilter());
@@ -72,8 +73,21 @@ def open_page(browser, url):
     page.on("console", lambda m: page.errors.append(f"console: {m.text}") if m.type == "error" else None)
     page.goto(url)
     page.wait_for_function(READY, timeout=30_000)
+    dismiss_webgl_notice(page)
     settle_camera(page)
     return page
+
+
+def dismiss_webgl_notice(page, timeout: float = 5_000):
+    """Close viser's "Software WebGL rendering detected" notice: in headless Chromium it covers
+    the top left of the house, where a person with a GPU sees floor."""
+    notice = page.get_by_text("Software WebGL rendering detected")
+    try:
+        notice.wait_for(state="visible", timeout=timeout)
+    except playwright_api.TimeoutError:
+        return
+    page.locator("[class*=Notification-closeButton]").first.click()
+    notice.wait_for(state="hidden", timeout=timeout)
 
 
 def settle_camera(page, timeout: float = 20.0):
@@ -340,9 +354,9 @@ def test_the_event_log_shows_the_change_and_pause_on_change_stops_there(browser,
 def test_switching_scenario_reframes_every_open_page(browser, app):
     page = open_page(browser, f"http://127.0.0.1:{app.port}")
     before, _ = camera(page)
-    assert np.allclose(before, app.camera_pose()["position"], atol=0.5)
+    assert np.allclose(before, app.camera.pose(page=PAGE)["position"], atol=0.5)
     app.restart(resolve_scenario("minecraft"))
-    want = np.array(app.camera_pose()["position"])
+    want = np.array(app.camera.pose(page=PAGE)["position"])
     assert np.linalg.norm(want - before) > 5
     wait_camera(page, lambda p, d: np.allclose(p, want, atol=0.5), "framed the new house")
     assert page.errors == []
@@ -351,10 +365,11 @@ def test_switching_scenario_reframes_every_open_page(browser, app):
 
 def test_top_down_view_and_camera_follow(browser, app):
     page = open_page(browser, f"http://127.0.0.1:{app.port}")
+    wait_camera(page, lambda p, d: d[2] < -0.99, "looked straight down")  # the opening view
     page.get_by_text("Top-down view").click()
-    wait_camera(page, lambda p, d: d[2] < -0.99, "looked straight down")
+    wait_camera(page, lambda p, d: -0.95 < d[2] < -0.5, "went to the slanted view")
     page.get_by_text("Top-down view").click()
-    wait_camera(page, lambda p, d: -0.95 < d[2] < -0.5, "went back to the slanted view")
+    wait_camera(page, lambda p, d: d[2] < -0.99, "looked straight down again")
     page.get_by_text("Camera follows the agent").click()
     wait_until(lambda: app.follow, what="follow to reach the server")
 

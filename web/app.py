@@ -169,6 +169,7 @@ class ViewerApp:
         self.display.refresh(force=True)
         server.scene.on_click()(lambda ev: self.editor.on_click(ev, remove=self.panel.click_removes()))
         server.scene.on_click(modifier="shift")(lambda ev: self.editor.on_click(ev, remove=True))
+        server.on_client_connect(self.camera.watch)
         self.guard = Guard(server, self.note)
         self.guard.install(self.panel.gui)
         self.runner.start()
