@@ -332,10 +332,15 @@ def test_app_edits_from_a_ray_and_refuses_bad_edits():
         assert app.snapshot()["total_steps"] == 5
 
 
-def test_app_restart_gives_a_pristine_world_and_unknown_methods_are_refused():
+def test_app_restart_keeps_the_edits_clearing_them_gives_a_pristine_world_and_unknown_methods_are_refused():
     with ViewerApp(resolve_scenario("household-nav"), shadows=False, playing=False) as app:
         app.start(port=0)
         app.place_obstacle(6, 6)
+        app.restart()
+        assert app.env.unwrapped.world.is_blocked(6, 6)  # a new run, the visitor's house
+        assert app.readout.log[-1].text == "kept your 1 edit in the new run"
+        assert app.keeper.clear().startswith("cleared your 1 edits")
+        assert not app.env.unwrapped.world.is_blocked(6, 6)
         app.restart()
         assert not app.env.unwrapped.world.is_blocked(6, 6)
         with pytest.raises(ConfigError, match="unknown method"):

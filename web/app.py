@@ -28,6 +28,7 @@ from web.display import Display
 from web.edits import RAY_LIMIT, Editor  # noqa: F401 (RAY_LIMIT: as before the split)
 from web.gate import AUTO, Gate, is_loopback
 from web.ghost import Ghost
+from web.keep import DEFAULT_SAVE_DIR, EditKeeper
 from web.guard import RATES, RESTART_COST, Guard  # noqa: F401 (RATES, RESTART_COST: as before the split)
 from web.methods import AgentFactory
 from web.network import (PortInUseError, check_port_free, exposure_markdown, free_port, open_server,  # noqa: F401
@@ -36,6 +37,7 @@ from web.panel import COMPARE_METHOD, INTEGER_INCRS, KEYS, Panel, n_max  # noqa:
 from web.readout import RunReadout
 from web.record import HISTORY_CAP, RunRecord, RunStats  # noqa: F401
 from web.runner import MAX_STEPS_PER_TICK, PLOT_PERIOD, SPEED_RANGE, STEPPER_FAILURES, Runner, clamp_speed  # noqa: F401
+from web.restarts import Restarts
 from web.scenarios import ViewerScenario, resolve_scenario
 from web.scene import HouseScene
 from web.warmup import warm_up
@@ -63,11 +65,13 @@ class ViewerApp:
         playing: start playing at once.
         compare: run R-MAX without transfer beside the agent (a ghost on the same edits).
         warm: warm the numba kernels before the first step (`web.warmup`).
+        save_dir: where "Save as scenario" and "Export run" write (`web.keep`; the page never
+            chooses a path).
     """
 
     def __init__(self, scenario: ViewerScenario | None = None, agent_factory: AgentFactory | None = None,
                  shadows: bool = True, speed: float = 6.0, playing: bool = True, compare: bool = False,
-                 warm: bool = True) -> None:
+                 warm: bool = True, save_dir: str | None = None) -> None:
         self.scenario = scenario or resolve_scenario(None)
         self.agent_factory = agent_factory
         self.shadows = shadows
@@ -98,6 +102,8 @@ class ViewerApp:
         self.runner = Runner(self, speed, playing)
         self.camera = Camera(self)
         self.editor = Editor(self)
+        self.keeper = EditKeeper(self, save_dir or DEFAULT_SAVE_DIR)
+        self.restarts = Restarts(self)
         self.panel = Panel(self)
         self.display = Display(self)
 
@@ -200,8 +206,11 @@ class ViewerApp:
 
     # -- the run ---------------------------------------------------------------------------
     def restart(self, scenario: ViewerScenario | None = None, method: str | None = None,
-                params: dict | None = None, compare: bool | None = None) -> None:
-        """Start over in a pristine source world, with a new agent of `method`.
+                params: dict | None = None, compare: bool | None = None, superseded=None) -> bool:
+        """Start over with a new agent of `method`, in the scenario's world with the visitor's
+        edits in force made again (`web.keep`); returns whether the new run is now shown.
+
+        `superseded()`, asked once the run is built: True drops it (a newer restart waits).
 
         Raises:
             ConfigError: from the factory, for an unknown method or bad parameters.
@@ -221,7 +230,13 @@ class ViewerApp:
         from seapot.envs.contract import contract
 
         with self.run_lock:
+            if superseded is not None and superseded():
+                env.close()
+                if ghost is not None:
+                    ghost.close()
+                return False
             reframe = self.driver is None or scenario is not self.scenario
+            same_house = self.driver is None or scenario.name == self.scenario.name
             if self.env is not None:
                 self.env.close()
             if self.ghost is not None:
@@ -239,6 +254,7 @@ class ViewerApp:
             if schedule is not None:
                 with env.unwrapped.world.lock:
                     schedule.apply_due(driver)  # what the file scripts for before the first step
+            kept = self.keeper.carry(env, ghost, same_house)
             driver.reset()
             self.scene.show_ghost(*((ghost.env.unwrapped, ghost.state) if ghost is not None else (None, None)))
             self.scene.show_state(driver.state)
@@ -246,7 +262,10 @@ class ViewerApp:
             self.record.record_reading(self.agent, driver.state, None)
             self.panel.sync_setup()
             self.record.mark_dirty()
+            if kept:
+                self.note(kept)
             self.display.refresh(force=True)
+        return True
 
     step = _delegate("runner", Runner.step)
     manual = _delegate("runner", Runner.manual)
@@ -263,6 +282,12 @@ class ViewerApp:
         self.stats.last_event = text
         self.readout.note(self.stats.episode, self.stats.step, text)
         self.display.refresh(force=True)
+
+    def change_undone(self, x: int, y: int) -> None:
+        """What stood at (x, y) was taken away: if the detected change faced it, its sub-space
+        goes from the scene and the status (`HouseScene.change_undone`)."""
+        if self.scene.change_undone(x, y):
+            self.readout.forget_subspace()
 
     # -- what the run shows ----------------------------------------------------------------
     def state_text(self, state: int) -> str:

@@ -38,6 +38,9 @@ def edit_problem(env, x: int, y: int, block: str | int = "obstacle") -> str | No
     needed = task_cells(env)
     if (x, y) in needed:
         return f"({x}, {y}) is the {needed[(x, y)]}: an obstacle there makes the task impossible"
+    start = getattr(env.unwrapped, "start", None)
+    if start is not None and (x, y) == (int(start[0]), int(start[1])):
+        return f"({x}, {y}) is where the agent starts every episode: an obstacle there stops the next one"
     world = env.unwrapped.world
     free = ~world.blocked
     free[x, y] = False

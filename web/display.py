@@ -33,19 +33,20 @@ class Display:
         app = self.app
         s = app.stats
         title = md_escape(app.scenario.title)  # a scenario file's words, a method's name: text, not Markdown
+        restarting = app.restarts.status_line()
         if app.driver is None:
-            return (f"**{title}**  \n*Preparing the agent (the first start compiles numba kernels)...*"
+            return (f"{restarting}**{title}**  \n*Preparing the agent (the first start compiles numba kernels)...*"
                     + (f"  \n{md_escape(s.last_event)}" if s.last_event != "-" else ""))
-        mode = getattr(app.agent, "mode", "-")
+        mode = s.mode if s.mode else getattr(app.agent, "mode", "-")
         ghost = ""
         if app.ghost is not None:
             ghost = (f"  \nghost: {md_escape(method_title(app.ghost.method))} · episode {app.ghost.driver.episode} · "
                      f"reward {app.ghost.driver.total_reward:.0f}")
         return (
-            f"**{title}**  \n"
+            f"{restarting}**{title}**  \n"
             f"{md_escape(app.panel.title_of(app.method))} · episode **{s.episode}** · step **{s.step}** · "
             f"reward **{s.reward:.0f}**  \n"
-            f"mode **{md_escape(explain_mode(mode))}**  \n"
+            f"mode **{md_escape(explain_mode(mode, app.method, s.changed_here))}**  \n"
             f"{app.readout.numbers()}{ghost}"
         )
 

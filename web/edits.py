@@ -15,6 +15,7 @@ import numpy as np
 from voxelhome.blocks import AIR, BLOCKS, OBSTACLE
 from voxelhome.errors import WorldEditError
 from voxelhome.world import FEET
+from web.ahead import cell_to_block
 from web.checks import edit_problem
 from web.raycast import agent_hit, raycast
 from web.safety import finite_number
@@ -47,10 +48,11 @@ class Editor:
                     if problem is not None:
                         raise WorldEditError(problem)
                 edit = world.place(x, y, block, FEET)
+            app.keeper.placed(x, y, edit.block)
             if app.ghost is not None:
                 app.ghost.queue_edit("place", x, y, block)
         text = f"placed {BLOCKS[edit.block].name} at ({x}, {y})"
-        app.note(text)
+        app.note(text + self._kept())
         return text
 
     def remove_block(self, x: int, y: int) -> str:
@@ -65,12 +67,35 @@ class Editor:
             x, y = cell_of(world, x, y)
             with world.lock:
                 edits = world.remove(x, y)
+            app.keeper.removed(x, y, edits)
             if app.ghost is not None:
                 app.ghost.queue_edit("remove", x, y)
+            app.change_undone(x, y)
         names = sorted({BLOCKS[e.block].name for e in edits})
         text = f"removed {', '.join(names)} at ({x}, {y})"
-        app.note(text)
+        app.note(text + self._kept())
         return text
+
+    def _kept(self) -> str:
+        """What a visitor editing during a restart is told: the edit is kept for the new run."""
+        return " (restarting: kept for the new run)" if self.app.restarts.busy else ""
+
+    def block_the_way(self) -> str:
+        """Drop an obstacle on the agent's way ahead (its next doorway, else a cell of its
+        shortest walk to its goal); returns what happened.
+
+        Raises:
+            WorldEditError: no cell of the way may be blocked, or the agent is not ready.
+        """
+        app = self.app
+        with app.run_lock:
+            if app.driver is None:
+                raise WorldEditError("the agent is still being prepared; edit the house in a moment")
+            with app.env.unwrapped.world.lock:
+                cell, why = cell_to_block(app.env)
+                if cell is None:
+                    raise WorldEditError(why)
+                return self.place_obstacle(*cell)
 
     def edit_from_ray(self, origin, direction, remove: bool = False) -> str:
         """Apply the edit a click along this ray asks for; returns what happened.

@@ -40,6 +40,8 @@ from web.palette import (
 )
 from web.shapes import boxes, flat_arrows, merge
 
+FADED = 0.35  # the closure's opacity, as a share of CLOSURE_OPACITY, once its policy is composed
+
 
 @dataclass
 class SeapotState:
@@ -52,6 +54,7 @@ class SeapotState:
     local_policy: tuple[tuple[int, int], ...] = ()
     policy_in_use: bool = False
     subspace_id: int | None = None
+    composed: bool = False  # its local policy is composed into the agent's: the closure fades
 
 
 class SeapotOverlays:
@@ -84,6 +87,26 @@ class SeapotOverlays:
             elif isinstance(event, PolicyComposed):
                 self.seapot.policy_in_use = True
                 self._draw_local_policy()
+                if not self.seapot.composed:
+                    self.seapot.composed = True
+                    self._draw_closure()
+                    self._draw_frontier()
+
+    def change_undone(self, x: int, y: int) -> bool:
+        """The visitor took away what stood at (x, y): if it is the cell the detected change
+        faced, the change is undone and SEAPoT's layers for it go. Returns whether they went."""
+        with self._lock:
+            ch = self.seapot.change
+            if ch is None:
+                return False
+            cx, cy, heading, _ = ch
+            (hx, hy), = heading_vector([heading])
+            ahead = (cx + int(round(hx)), cy - int(round(hy)))  # display y runs against the house's
+            if (x, y) not in (ahead, (cx, cy)):
+                return False
+            self.seapot = SeapotState()
+            self._draw_seapot()
+            return True
 
     def _take_subspace(self, ev: SubspaceExtracted) -> None:
         env = self._env
@@ -111,6 +134,7 @@ class SeapotOverlays:
             self.seapot.frontier, self.seapot.frontier_shade = np.zeros((0, 3), np.int64), np.zeros(0)
         self.seapot.local_policy = ()
         self.seapot.policy_in_use = False
+        self.seapot.composed = False
         self.seapot.subspace_id = ev.subspace_id
 
     # -- SEAPoT layers ---------------------------------------------------------------------
@@ -148,8 +172,11 @@ class SeapotOverlays:
             return
         pts = cell_center(cells)
         pos = np.concatenate([pts, np.full((len(pts), 1), FLOOR_TOP + 0.03)], axis=1)
-        self._add_shape("/seapot/closure", boxes(pos, TILE, CLOSURE_COLOR, shade=False), opacity=CLOSURE_OPACITY,
-                        cells=cells)
+        faded = self.seapot.composed
+        self._add_shape("/seapot/closure", boxes(pos, TILE, CLOSURE_COLOR, shade=False),
+                        opacity=CLOSURE_OPACITY * (FADED if faded else 1.0), cells=cells, faded=faded)
+        if faded:  # its local policy is in the agent's now: the tint stays, faint, the outline goes
+            return
         # The same cells outlined above the walls, so the closure shows from any angle.
         segs = outline_segments(cells, self.above_walls())
         self._handles["/seapot/closure_outline"] = self.server.scene.add_line_segments(
@@ -165,7 +192,7 @@ class SeapotOverlays:
     def _draw_frontier(self) -> None:
         self._remove_prefix("/seapot/frontier")
         fr = self.seapot.frontier
-        if not len(fr) or not self.toggles.subspace:
+        if not len(fr) or not self.toggles.subspace or self.seapot.composed:
             return
         pts = cell_center(fr[:, :2]) + 0.28 * heading_vector(fr[:, 2])
         pos = np.concatenate([pts, np.full((len(pts), 1), FLOOR_TOP + 0.25)], axis=1)

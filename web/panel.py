@@ -9,12 +9,12 @@ What the panel shows as the run goes (status, log, plots) is `web.display`.
 
 from __future__ import annotations
 
-import threading
 from pathlib import Path
 
 import numpy as np
 
 from seapot.exceptions import ConfigError
+from web.editpanel import build_edit_controls
 from web.legend import legend_html
 from web.methods import method_names, method_title
 from web.runner import SPEED_RANGE
@@ -50,7 +50,6 @@ class Panel:
         self.gui: dict[str, object] = {}
         self.choices: dict[str, str] = {}  # scenario menu label -> what `resolve_scenario` takes
         self.method_titles: dict[str, str] = {}  # method menu entry -> method name
-        self._restarting = threading.Lock()  # one restart from the page at a time
 
     def build(self) -> None:
         app, g = self.app, self.gui
@@ -63,10 +62,11 @@ class Panel:
         with tabs.add_tab("Run"):
             g["play"] = gui.add_button("Pause" if app.playing else "Play")
             g["step"] = gui.add_button("Step")
-            g["reset"] = gui.add_button("Reset (source world, new agent)")
+            g["reset"] = gui.add_button("Reset (new agent; your edits stay)")
             g["speed"] = gui.add_slider("Steps / s", min=SPEED_RANGE[0], max=SPEED_RANGE[1], step=1,
                                         initial_value=min(max(app.speed, SPEED_RANGE[0]), SPEED_RANGE[1]))
             g["pause_on_change"] = gui.add_checkbox("Pause on change detected", initial_value=app.pause_on_change)
+            build_edit_controls(app, gui, g)
             with gui.add_folder("Event log (newest first)"):
                 g["log"] = gui.add_markdown(app.readout.log_markdown())
             with gui.add_folder("Keyboard: take over the agent", expand_by_default=False):
@@ -211,16 +211,8 @@ class Panel:
         return next((t for t, n in self.method_titles.items() if n == method), method_title(method))
 
     def restart_from_gui(self, scenario, method, params, compare=None) -> None:
-        if not self._restarting.acquire(blocking=False):  # pages asking again meanwhile are told so
-            self.app.note("a restart is already under way; wait for it")
-            return
-        try:
-            self.app.restart(scenario, method, params, compare)
-        except ConfigError as exc:
-            self.app.note(f"cannot restart: {exc}")
-        finally:
-            self._restarting.release()
-        self.app.runner.ensure()
+        """A restart the page asked for: the newest asked for wins (`web.restarts`)."""
+        self.app.restarts.ask(scenario, method, params, compare)
 
     def sync_setup(self) -> None:
         """After a restart: the reward plot's series and the n slider's range fit the new run."""

@@ -39,9 +39,26 @@ MODES = {
 }
 
 
-def explain_mode(mode: str) -> str:
-    """`mode` and what it means, e.g. "explore: exploring the sub-space ..."."""
-    return f"{mode}: {MODES[mode]}" if mode in MODES else str(mode)
+# Where a method's modes mean something else than SEAPoT's (method -> mode -> words).
+METHOD_MODES = {
+    "source": {"source": "following the source policy, never adapted"},
+    "ppr": {"source": "reusing the source policy (policy reuse chose it for this step)",
+            "learn": "its own Q-learning chose, with the source policy reused now and then (transfer)"},
+    "rs": {"learn": "Q-learning with the source value as a shaping reward (transfer through the reward)"},
+    "bpr": {"source": "a stored policy, chosen for this episode by Bayesian policy reuse (transfer)"},
+    "model_transfer": {"source": "the source model, patched by what it saw: the source policy still holds here",
+                       "learn": "the patched model, replanned: its policy differs from the source's here"},
+    "no_subspace": {"local": "the target model, patched and replanned, differs from the source policy here"},
+}
+
+
+def explain_mode(mode: str, method: str | None = None, changed_here: bool = False) -> str:
+    """`mode` and what it means for `method`, e.g. "explore: exploring the sub-space ...";
+    `changed_here`: a change was detected at this very step (the run may be paused on it)."""
+    if changed_here and mode != "manual":
+        return f"{mode}: change detected here; the agent adapts from the next step"
+    words = METHOD_MODES.get(method or "", {}).get(mode, MODES.get(mode))
+    return f"{mode}: {words}" if words else str(mode)
 
 
 @dataclass(frozen=True)
@@ -101,6 +118,11 @@ class RunReadout:
         """A line of the viewer's own (an edit, a refusal) in the log."""
         with self._lock:
             self.log.append(LogLine(int(episode), int(step), kind, text))
+
+    def forget_subspace(self) -> None:
+        """Its change was undone: the status no longer shows the closure."""
+        with self._lock:
+            self.closure_size, self.closure_n = 0, None
 
     @property
     def closure_share(self) -> float:

@@ -28,6 +28,8 @@ class RunStats:
     total_steps: int = 0
     episode_rewards: list[float] = field(default_factory=list)
     last_event: str = "-"
+    mode: str = ""  # who chose the last action ("manual" for a keyboard step); "" before any
+    changed_here: bool = False  # a change was detected at the last step
     counts: dict[str, int] = field(default_factory=dict)
 
 
@@ -70,6 +72,7 @@ class RunRecord:
             self.stats.episode_rewards.append(float(event.total_reward))
             self.stats.episode = event.episode + 1
         elif isinstance(event, ChangeDetected):
+            self.stats.changed_here = True
             self.watched_change = int(event.state)
             series = self.history.get(int(event.state))
             if series:

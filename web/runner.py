@@ -71,6 +71,7 @@ class Runner:
         self.start_error: BaseException | None = None
         self._lock = threading.Lock()  # one thread (re)start at a time
         self._failures: deque[float] = deque(maxlen=STEPPER_FAILURES[0])
+        self.owed = 0  # steps asked for while the first run was being prepared
 
     @property
     def speed(self) -> float:
@@ -113,6 +114,9 @@ class Runner:
             app.display.refresh(force=True)
         finally:
             self.ready.set()
+        if self.owed and self.app.driver is not None:
+            owed, self.owed = self.owed, 0
+            self.step(owed)
         self.supervise()
 
     def supervise(self) -> None:
@@ -194,13 +198,17 @@ class Runner:
         app = self.app
         taken = 0
         with app.run_lock:
-            if app.driver is None:
+            if app.driver is None:  # still preparing: taken once the agent is ready
+                if action is None:
+                    self.owed += n
+                    app.stats.last_event = f"Step: {self.owed} step(s) will be taken once the agent is ready"
                 return 0
             driver, record = app.driver, app.record
             world = app.env.unwrapped.world
             for _ in range(n):
                 if self.stop.is_set():
                     break
+                record.stats.changed_here = False
                 with world.lock:
                     if app.schedule is not None:
                         app.schedule.apply_due(driver)  # scripted edits, as the headless runner does
@@ -209,14 +217,17 @@ class Runner:
                         driver.agent = _Steered(agent, action)
                     try:
                         res = driver.step()  # after an episode's end, this starts the next one
+                        record.stats.mode = "manual" if action is not None else str(getattr(agent, "mode", "-"))
                     finally:
                         driver.agent = agent
                     record.record_reading(app.agent, res.next_state, res.info.get("distance"))
                 if app.ghost is not None:
                     app.ghost.step()
                     app.scene.show_ghost(app.ghost.env.unwrapped, app.ghost.state)
-                record.stats.step = driver.t
-                record.stats.reward = driver.total_reward
+                # At an episode's end the status shows the new episode (its number came with
+                # EpisodeEnded): its step and reward are its own, not the old one's.
+                record.stats.step = 0 if driver.done else driver.t
+                record.stats.reward = 0.0 if driver.done else driver.total_reward
                 record.stats.total_steps += 1
                 taken += 1
                 if record.pause_now:
