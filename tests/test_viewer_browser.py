@@ -326,7 +326,7 @@ def test_tabs_method_titles_and_legend_swatches(browser, app):
     page.get_by_text("Reward per episode").first.wait_for(state="visible", timeout=10_000)
     assert not page.get_by_role("button", name="Step").is_visible()  # the Run tab's controls are hidden
     page.get_by_role("tab", name="Run").click()
-    page.get_by_role("button", name="Reset (source world, new agent)").click()  # an empty reward plot is fine
+    page.get_by_role("button", name="Reset (new agent; your edits stay)").click()  # an empty reward plot is fine
     page.wait_for_timeout(500)
     assert page.errors == []
     page.close()

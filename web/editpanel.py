@@ -54,7 +54,7 @@ def deliver(app, event, write, what: str, then: str) -> None:
         return
     app.note(f"{what}: {path}" + (f" ({then} {path.name} to run it)" if then else ""))
     with contextlib.suppress(Exception):
-        event.client.send_file_download(path.name, text.encode())
+        event.client.send_file_download(path.name, text.encode(), save_immediately=True)
 
 
 def tell(event, title: str, text: str, color: str) -> None:

@@ -31,6 +31,17 @@ KEYS = (("forward", "forward (up / I)", ("arrowup", "I")), ("left", "turn left (
         ("right", "turn right (right / L)", ("arrowright", "L")), ("use", "pick up / put down (space)", ("space",)))
 
 
+# The status stays in view while the panel scrolls: the element after this marker is made
+# sticky (viser draws an html element's content as given; the ancestors' overflow must be
+# visible for `position: sticky` to hold inside the panel's scroll area).
+PIN_STATUS = """<span data-seapot-pin></span><style>
+.mantine-ScrollArea-viewport div:has([data-seapot-pin]) { overflow: visible !important; }
+div:has(> [data-seapot-pin]) { display: none; }
+div:has(> [data-seapot-pin]) + div { position: sticky; top: 0; z-index: 3; background: var(--mantine-color-body);
+  border-bottom: 1px solid var(--mantine-color-default-border); padding-bottom: 0.3em; }
+</style>"""
+
+
 def n_max(world) -> int:
     """The largest closure size n worth offering: enough steps to reach any cell of the house
     from any other (moves plus the turns on the way), beyond which the closure stops growing."""
@@ -56,6 +67,7 @@ class Panel:
         gui = app.server.gui
         if app.exposed:
             g["exposure"] = gui.add_markdown(app.exposure_markdown())
+        g["pin"] = gui.add_html(PIN_STATUS)
         g["status"] = gui.add_markdown("*Preparing the agent...*")
         tabs = gui.add_tab_group()
         g["tabs"] = tabs
