@@ -37,7 +37,7 @@ _TYPES = [
     BlockType(6, "bed", True, False, (180, 40, 40), "B"),
     BlockType(7, "sofa", True, False, (60, 90, 160), "S"),
     BlockType(8, "chest", True, False, (150, 100, 30), "C"),
-    BlockType(9, "obstacle", True, False, (200, 120, 30), "X"),  # what users drop in the way
+    BlockType(9, "obstacle", True, False, (25, 25, 32), "X"),  # what users drop in the way: charcoal, like no other block
     BlockType(10, "carpet", False, False, (200, 60, 120), "c"),  # walkable decoration
     BlockType(11, "cup", False, True, (240, 240, 240), "u"),  # pickable items lie on the floor
     BlockType(12, "book", False, True, (90, 50, 160), "k"),

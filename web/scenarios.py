@@ -96,11 +96,13 @@ def resolve_scenario(spec: str | None, method: str | None = None, params: dict |
     spec = spec or DEFAULT
     houses = house_scenarios()
     if spec in houses:
-        sc, name = load_scenario(houses[spec], overrides), spec
+        sc, name = _load_file(houses[spec], overrides), spec
+    elif spec.lower().endswith(".xml"):
+        sc, name = _malmo_mission(spec, overrides), str(spec)
     elif spec.endswith(".toml") or Path(spec).is_file():
         if not Path(spec).is_file():
             raise ConfigError(f"scenario file {spec!r} does not exist")
-        sc, name = load_scenario(spec, overrides), str(spec)
+        sc, name = _load_file(spec, overrides), str(spec)
     elif spec in voxelhome.REGISTERED and voxelhome.REGISTERED[spec]:
         sc, name = _as_scenario(spec, voxelhome.REGISTERED[spec], overrides), spec
     elif spec in voxelhome.HOUSES:
@@ -113,6 +115,49 @@ def resolve_scenario(spec: str | None, method: str | None = None, params: dict |
         )
     base = VIEWER_PARAMS if sc.method == "seapot" else {}
     return ViewerScenario(sc, name, method or sc.method, {**base, **dict(sc.params), **(params or {})})
+
+
+def _load_file(path, overrides=()) -> Scenario:
+    """A scenario file with `overrides`; one that switches the method (`agent.method=rmax`)
+    leaves out the file's parameters of its old method that the new one does not have
+    (`agent.n` of SEAPoT), as choosing the method in the viewer's menu does."""
+    if not any(o.split("=", 1)[0].strip() == "agent.method" for o in overrides):
+        return load_scenario(path, overrides)
+    import dataclasses
+
+    from seapot import registry
+    from seapot.scenario.reader import parse_toml, read_text
+
+    data = parse_toml(read_text(path), str(path))
+    for assignment in overrides:
+        apply_override(data, assignment)
+    agent = data.get("agent")
+    if isinstance(agent, dict) and isinstance(agent.get("method"), str):
+        try:
+            fields = dataclasses.fields(registry.get_method(agent["method"]).params_class)
+            allowed = {f.name for f in fields} | {"method", "seed"}
+        except ConfigError:
+            allowed = set(agent)  # an unknown method: the loader says so, naming the methods
+        stale = [k for k in agent if k not in allowed and not any(o.startswith(f"agent.{k}=") for o in overrides)]
+        for key in stale:
+            agent.pop(key)
+    return load_scenario_dict(data, str(path), Path(path).resolve().parent)
+
+
+def _malmo_mission(path: str, overrides=()) -> Scenario:
+    """A Project Malmo mission file as a scenario: its world, its own task (`goal = "mission"`)."""
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"Malmo mission {path!r} does not exist")
+    data = {"name": p.stem, "title": f"Malmo mission {p.name}", "world": {"malmo": str(p.resolve())},
+            "task": {"goal": "mission", "start": "mission"}}
+    for assignment in overrides:
+        apply_override(data, assignment)
+    try:
+        return load_scenario_dict(data, str(path), p.resolve().parent)
+    except ConfigError as exc:
+        raise ConfigError(f"{exc} (to choose the task yourself, write a scenario file with [world] malmo = "
+                          f"{p.name!r}; docs/malmo.md)") from None
 
 
 def _as_scenario(name: str, kwargs: dict[str, Any], overrides=()) -> Scenario:
