@@ -622,7 +622,8 @@ def test_reset_clears_the_reward_curve():
         app.display.refresh(force=True)
         assert len(app.panel.gui["reward_plot"].data[0]) >= 1
         app.restart()
-        assert [len(a) for a in app.panel.gui["reward_plot"].data] == [0, 0]
+        # Only the new run's first episode, just begun.
+        assert [a.tolist() for a in app.panel.gui["reward_plot"].data] == [[0.0], [0.0]]
 
 
 def test_reward_axis_has_room_for_the_minus_sign_and_episode_ticks_are_whole():
@@ -902,13 +903,17 @@ def test_side_by_side_runs_rmax_as_a_ghost_on_the_same_edits_with_both_reward_cu
         while not (app.stats.episode_rewards and ghost.episode_rewards):
             app.step(50)
         x, mine, theirs = app.reward_series()
-        assert len(x) == len(mine) == len(theirs) == max(len(app.stats.episode_rewards), len(ghost.episode_rewards))
+        # Each agent's episodes, then the one it is in (its reward so far), then nothing.
+        assert len(x) == len(mine) == len(theirs) == max(len(app.stats.episode_rewards), len(ghost.episode_rewards)) + 1
         assert mine[: len(app.stats.episode_rewards)].tolist() == app.stats.episode_rewards
+        assert mine[len(app.stats.episode_rewards)] == app.stats.reward
         assert theirs[: len(ghost.episode_rewards)].tolist() == ghost.episode_rewards
-        assert np.isnan(theirs[len(ghost.episode_rewards):]).all()
+        assert theirs[len(ghost.episode_rewards)] == ghost.driver.total_reward
+        assert np.isnan(theirs[len(ghost.episode_rewards) + 1:]).all()
         app.display.refresh(force=True)
         plot = app.panel.gui["reward_plot"]
-        assert [s["label"] for s in plot.series] == ["episode", "SEAPoT (selective exploration)", "R-MAX, no transfer"]
+        assert [s["label"] for s in plot.series] == ["episode", "SEAPoT (selective exploration)",
+                                                      "R-MAX, no transfer (ghost)"]
         assert len(plot.data) == 3
         app.restart(compare=False)
         assert app.ghost is None and "/ghost" not in app.scene.node_names()

@@ -45,3 +45,18 @@ def test_a_malmo_mission_file_is_served_as_its_own_task(tmp_path):
                          capture_output=True, text=True, timeout=120, env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"})
     assert res.returncode == 2 and "TOML" not in res.stderr and "[world] malmo" in res.stderr
     assert len(res.stderr.strip().splitlines()) == 1
+
+
+def test_the_reward_plot_draws_from_episode_0_for_both_agents():
+    from types import SimpleNamespace
+
+    from web.record import RunRecord
+
+    record = RunRecord(str)
+    record.stats.reward = -7.0
+    ghost = SimpleNamespace(episode_rewards=[], driver=SimpleNamespace(total_reward=-12.0))
+    x, mine, theirs = record.reward_series(ghost)
+    assert x.tolist() == [0.0] and mine.tolist() == [-7.0] and theirs.tolist() == [-12.0]  # no episode has ended
+    record.stats.episode_rewards = [10.0]
+    x, mine, theirs = record.reward_series(ghost)
+    assert x.tolist() == [0.0, 1.0] and mine.tolist() == [10.0, -7.0] and theirs[0] == -12.0 and np.isnan(theirs[1])

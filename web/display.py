@@ -84,7 +84,8 @@ class Display:
         gui = app.panel.gui
         series = [{"label": "episode"}, {"label": app.panel.title_of(app.method), "stroke": "#2a6", "width": 2}]
         if app.compare:
-            series.append({"label": method_title(COMPARE_METHOD), "stroke": "#999", "width": 2, "dash": [6, 4]})
+            series.append({"label": f"{method_title(COMPARE_METHOD)} (ghost)", "stroke": "#999", "width": 2,
+                           "dash": [6, 4]})
         old = gui.get("reward_plot")
         if old is not None and [s.get("label") for s in old.series] == [s["label"] for s in series]:
             return

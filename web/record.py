@@ -98,12 +98,18 @@ class RunRecord:
         return int(current)
 
     def reward_series(self, ghost=None) -> tuple[np.ndarray, ...]:
-        """What the reward plot shows: episodes, then each agent's reward (NaN where not yet)."""
-        runs = [self.stats.episode_rewards] + ([ghost.episode_rewards] if ghost is not None else [])
-        n = max(len(r) for r in runs)
+        """What the reward plot shows: episodes, then each agent's reward (NaN where not yet).
+
+        The episode each agent is in counts too, with its reward so far, so the plot draws
+        from episode 0 (R-MAX's first episode beside the agent can take minutes)."""
+        runs = [(self.stats.episode_rewards, self.stats.reward)]
+        if ghost is not None:
+            runs.append((ghost.episode_rewards, float(ghost.driver.total_reward)))
+        n = max(len(r) + 1 for r, _ in runs)
         out = [np.arange(n, dtype=np.float64)]
-        for r in runs:
+        for r, running in runs:
             col = np.full(n, np.nan)
             col[: len(r)] = r
+            col[len(r)] = running
             out.append(col)
         return tuple(out)
