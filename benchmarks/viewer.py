@@ -265,9 +265,12 @@ def main() -> None:
     parser.add_argument("--method", default=None, help="the SEAPoT method's name (default: the first seapot*)")
     parser.add_argument("--speed", type=float, default=30.0, help="agent steps per second after the click")
     parser.add_argument("--skip-cold", action="store_true", help="skip the cold-cache start-up timings")
+    parser.add_argument("--cold-only", action="store_true", help="only the cold-cache start-up timings")
     args = parser.parse_args()
     if not args.skip_cold:
         bench_cold_start()
+    if args.cold_only:
+        return
     bench_mesh(20 * args.repeats)
     bench_browser(args.repeats, args.method, args.speed)
 

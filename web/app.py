@@ -4,9 +4,11 @@
 made by the scenario as `seapot run` makes them, `web.scenarios`; tests may inject an
 `agent_factory(env, method, params)`) and composes the parts, each owning its own state:
 `web.network` (ports, address, the guarded server), `web.guard` (every client message checked),
-`web.runner` (the stepping thread, speed, supervision), `web.edits` (click edits and their
-checks), `web.camera`, `web.panel` (the widgets and what they do), `web.display` (status, log,
-plots) and `web.record` (what the agent has said). docs/viewer.md has the layout.
+`web.runner` (the stepping thread, speed, supervision), `web.restarts` (building a run, the
+newest restart asked for winning), `web.edits` (click edits and their checks), `web.keep` (the
+visitor's edits kept, undone, saved), `web.camera`, `web.panel` (the widgets and what they do),
+`web.display` (status, log, plots) and `web.record` (what the agent has said). docs/viewer.md
+has the layout.
 
 GUI callbacks and clicks run on viser's thread pool, the stepping loop on its own thread. Two
 locks keep them apart, always taken in this order: `run_lock` (the current run, swapped on a
@@ -40,7 +42,6 @@ from web.runner import MAX_STEPS_PER_TICK, PLOT_PERIOD, SPEED_RANGE, STEPPER_FAI
 from web.restarts import Restarts
 from web.scenarios import ViewerScenario, resolve_scenario
 from web.scene import HouseScene
-from web.warmup import warm_up
 
 
 def _delegate(part: str, func, name: str | None = None):
@@ -205,67 +206,7 @@ class ViewerApp:
         self.close()
 
     # -- the run ---------------------------------------------------------------------------
-    def restart(self, scenario: ViewerScenario | None = None, method: str | None = None,
-                params: dict | None = None, compare: bool | None = None, superseded=None) -> bool:
-        """Start over with a new agent of `method`, in the scenario's world with the visitor's
-        edits in force made again (`web.keep`); returns whether the new run is now shown.
-
-        `superseded()`, asked once the run is built: True drops it (a newer restart waits).
-
-        Raises:
-            ConfigError: from the factory, for an unknown method or bad parameters.
-        """
-        scenario = scenario or self.scenario
-        method = method or self.method
-        params = {**self.params, **(params or {})}
-        compare = self.compare if compare is None else compare
-        # Built before taking the run lock: the page and the current run stay live meanwhile.
-        if self.warm and self.agent_factory is None:  # a method's first run compiles its kernels here
-            spent = warm_up(scenario, [method] + ([COMPARE_METHOD] if compare else []), params)
-            if spent:
-                self.warmup_report = spent
-        bus = EventBus()
-        env, agent, driver, schedule = scenario.start(method, params, bus, self.agent_factory)
-        ghost = Ghost.start(scenario, COMPARE_METHOD, params, on_episode=self.record.mark_dirty) if compare else None
-        from seapot.envs.contract import contract
-
-        with self.run_lock:
-            if superseded is not None and superseded():
-                env.close()
-                if ghost is not None:
-                    ghost.close()
-                return False
-            reframe = self.driver is None or scenario is not self.scenario
-            same_house = self.driver is None or scenario.name == self.scenario.name
-            if self.env is not None:
-                self.env.close()
-            if self.ghost is not None:
-                self.ghost.close()
-            self.scenario, self.method, self.params, self.compare = scenario, method, params, compare
-            self.env, self.agent, self.bus, self.driver, self.schedule = env, agent, bus, driver, schedule
-            self.ghost = ghost
-            self.record.reset()
-            self.readout = RunReadout(contract(env).n_states, self.state_text)
-            bus.subscribe(self.record.on_event)
-            bus.subscribe(self.readout)
-            self.scene.bind(env, bus, agent)
-            if reframe:
-                self.camera.frame()
-            if schedule is not None:
-                with env.unwrapped.world.lock:
-                    schedule.apply_due(driver)  # what the file scripts for before the first step
-            kept = self.keeper.carry(env, ghost, same_house)
-            driver.reset()
-            self.scene.show_ghost(*((ghost.env.unwrapped, ghost.state) if ghost is not None else (None, None)))
-            self.scene.show_state(driver.state)
-            self.scene.flush()
-            self.record.record_reading(self.agent, driver.state, None)
-            self.panel.sync_setup()
-            self.record.mark_dirty()
-            if kept:
-                self.note(kept)
-            self.display.refresh(force=True)
-        return True
+    restart = _delegate("restarts", Restarts.restart)
 
     step = _delegate("runner", Runner.step)
     manual = _delegate("runner", Runner.manual)
