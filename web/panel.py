@@ -38,7 +38,8 @@ PIN_STATUS = """<span data-seapot-pin></span><style>
 .mantine-ScrollArea-viewport div:has([data-seapot-pin]) { overflow: visible !important; }
 div:has(> [data-seapot-pin]) { display: none; }
 div:has(> [data-seapot-pin]) + div { position: sticky; top: 0; z-index: 3; background: var(--mantine-color-body);
-  border-bottom: 1px solid var(--mantine-color-default-border); padding-bottom: 0.3em; }
+  border-bottom: 1px solid var(--mantine-color-default-border); padding-bottom: 0.3em;
+  box-shadow: 0 -1em 0 var(--mantine-color-body); }
 </style>"""
 
 

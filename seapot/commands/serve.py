@@ -85,6 +85,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"agent steps per second ({SPEED_RANGE[0]}..{SPEED_RANGE[1]}, default 6)")
     parser.add_argument("--paused", action="store_true", help="start paused")
     parser.add_argument("--no-shadows", action="store_true", help="no shadows (faster in software WebGL)")
+    parser.add_argument("--save-dir", default="viewer-saves", metavar="DIR",
+                        help="where the page's Save as scenario and Export run write (default viewer-saves/ here; "
+                             "the page never chooses a path)")
     for old in ("--n", "--epsilon"):
         parser.add_argument(old, action=_Gone, help=argparse.SUPPRESS)
     parser.set_defaults(gone=None)
@@ -112,7 +115,7 @@ def run(args: argparse.Namespace) -> int:
     for w in scenario.file.warnings:
         print(f"warning: {terminal_safe(w)}", file=sys.stderr)
     app = ViewerApp(scenario, shadows=not args.no_shadows, speed=args.speed, playing=not args.paused,
-                    compare=args.compare)
+                    compare=args.compare, save_dir=args.save_dir)
     token = None if args.no_token else (args.token.strip() if args.token is not None else AUTO)
     # The page is up; the agent is prepared behind it.
     url = app.start(args.host, args.port, wait=False, token=token, origins=tuple(args.origins))
