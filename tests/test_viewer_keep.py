@@ -249,3 +249,20 @@ def test_step_pressed_while_preparing_is_taken_once_ready():
             assert time.time() < deadline, "the steps asked for while preparing were lost"
             time.sleep(0.05)
         assert not a.playing
+
+
+def test_the_subspace_fades_once_composed_and_goes_when_its_change_is_undone(app):
+    app.manual("left")  # household: facing west, the way ahead goes through the doorway (2, 4)
+    app.editor.block_the_way()
+    for _ in range(60):
+        app.step(5)
+        if app.stats.counts.get("policy_composed"):
+            break
+    drawn = app.scene.drawn
+    assert drawn["/seapot/closure"]["faded"] and "/seapot/closure_outline" not in drawn
+    assert "/seapot/frontier" not in drawn and "closure (n = 3)" in app.status_markdown()
+    app.place_obstacle(8, 2)  # another edit: the change stays
+    assert app.keeper.undo() == "undid: place at (8, 2)" and "/seapot/closure" in app.scene.drawn
+    assert app.keeper.undo().startswith("undid: place at")  # the block the change faced
+    assert not any(name.startswith("/seapot/") for name in app.scene.drawn)
+    assert "no sub-space yet" in app.status_markdown()
