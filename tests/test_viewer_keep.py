@@ -11,6 +11,7 @@ import time
 import tomllib
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from seapot.scenario import load_scenario
@@ -266,3 +267,23 @@ def test_the_subspace_fades_once_composed_and_goes_when_its_change_is_undone(app
     assert app.keeper.undo().startswith("undid: place at")  # the block the change faced
     assert not any(name.startswith("/seapot/") for name in app.scene.drawn)
     assert "no sub-space yet" in app.status_markdown()
+
+
+def test_the_best_local_goals_are_marked_apart_from_the_other_frontier_states(app):
+    from seapot.events import SubspaceExtracted
+
+    app.manual("left")
+    app.editor.block_the_way()
+    for _ in range(40):
+        app.step(1)
+        if app.stats.counts.get("subspace_extracted"):
+            break
+    ev = next(e for e in app.events if isinstance(e, SubspaceExtracted))
+    env = app.env.unwrapped
+    pot = np.asarray(ev.potentials)
+    best = [g for g, p in zip(ev.local_goals, pot) if p >= pot.max() - 1e-9]
+    goals = {tuple(int(v) for v in c) for c in env.state_cells(best)}
+    frontier = {tuple(int(v) for v in c) for c in env.state_cells(list(ev.frontier))}
+    drawn = app.scene.drawn["/seapot/local_goals"]
+    assert goals and {tuple(int(v) for v in c) for c in drawn["cells"]} == goals and goals < frontier
+    assert "best local goal" in [name for name, _, _ in __import__("web.legend").legend.legend_entries()]

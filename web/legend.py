@@ -38,6 +38,8 @@ def legend_entries(item_color=None) -> list[tuple[str, str, str]]:
          "the n-step closure: the states the agent may explore (the sub-space); outlined above the walls"),
         ("frontier / local goals", f"linear-gradient(90deg, {_hex(sc.FRONTIER_LOW)}, {_hex(sc.FRONTIER_HIGH)})",
          "frontier states, where the sub-space hands back to the source policy; brighter = higher potential"),
+        ("best local goal", _hex(sc.LOCAL_GOAL_COLOR),
+         "framed in black: the frontier state of highest potential, where exploration is drawn to"),
         ("local policy", "#ffffff", "arrows of the sub-space's solved policy, while it is in use"),
         ("source policy", _hex(sc.SOURCE_POLICY_COLOR), "layer: the source task's policy (forward moves)"),
         ("value scale", f"linear-gradient(90deg, {ramp})", "layer: the source value, low (dark blue) to high (yellow)"),

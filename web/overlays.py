@@ -29,6 +29,9 @@ from web.palette import (
     FORWARD,
     FRONTIER_HIGH,
     FRONTIER_LOW,
+    GOAL_FRAME,
+    GOAL_POST,
+    LOCAL_GOAL_COLOR,
     LOCAL_POLICY_COLOR,
     MARK,
     SOURCE_POLICY_COLOR,
@@ -55,6 +58,7 @@ class SeapotState:
     policy_in_use: bool = False
     subspace_id: int | None = None
     composed: bool = False  # its local policy is composed into the agent's: the closure fades
+    goals: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.int64))  # best local goals: x, y, heading
 
 
 class SeapotOverlays:
@@ -93,16 +97,18 @@ class SeapotOverlays:
                     self._draw_frontier()
 
     def change_undone(self, x: int, y: int) -> bool:
-        """The visitor took away what stood at (x, y): if it is the cell the detected change
-        faced, the change is undone and SEAPoT's layers for it go. Returns whether they went."""
+        """The visitor took away what stood at (x, y): if it is what the detected change saw (on
+        the change's line of sight, or at the edge of its closure), the change is undone and
+        SEAPoT's layers for it go. Returns whether they went."""
         with self._lock:
             ch = self.seapot.change
             if ch is None:
                 return False
             cx, cy, heading, _ = ch
             (hx, hy), = heading_vector([heading])
-            ahead = (cx + int(round(hx)), cy - int(round(hy)))  # display y runs against the house's
-            if (x, y) not in (ahead, (cx, cy)):
+            sight = {(cx + k * int(round(hx)), cy - k * int(round(hy))) for k in range(0, 12)}  # display y is -y
+            near = any(abs(int(a) - x) <= 1 and abs(int(b) - y) <= 1 for a, b in self.seapot.closure_cells)
+            if (x, y) not in sight and not near:
                 return False
             self.seapot = SeapotState()
             self._draw_seapot()
@@ -132,6 +138,13 @@ class SeapotOverlays:
             self.seapot.frontier, self.seapot.frontier_shade = uniq, best
         else:
             self.seapot.frontier, self.seapot.frontier_shade = np.zeros((0, 3), np.int64), np.zeros(0)
+        if goals.size:  # the best local goals (highest potential), where the agent is drawn to
+            best = goals[pot >= pot.max() - 1e-9] if pot.size == goals.size else goals[:1]
+            gcells = env.state_cells(best)
+            gheads = np.asarray(env.decode(best)[1], dtype=np.int64)
+            self.seapot.goals = np.unique(np.concatenate([gcells, gheads[:, None]], axis=1), axis=0)
+        else:
+            self.seapot.goals = np.zeros((0, 3), np.int64)
         self.seapot.local_policy = ()
         self.seapot.policy_in_use = False
         self.seapot.composed = False
@@ -190,10 +203,17 @@ class SeapotOverlays:
         return float(solid.max() + 1 if solid.size else 1) + 0.08
 
     def _draw_frontier(self) -> None:
+        self._remove_prefix("/seapot/local_goals")
         self._remove_prefix("/seapot/frontier")
         fr = self.seapot.frontier
         if not len(fr) or not self.toggles.subspace or self.seapot.composed:
             return
+        goals = self.seapot.goals
+        if len(goals):  # the best local goals stand apart from the other frontier marks
+            gp = cell_center(goals[:, :2]) + 0.28 * heading_vector(goals[:, 2])
+            gpos = np.concatenate([gp, np.full((len(gp), 1), FLOOR_TOP + 0.45)], axis=1)
+            mark = merge(boxes(gpos, GOAL_FRAME, (0, 0, 0), shade=False), boxes(gpos, GOAL_POST, LOCAL_GOAL_COLOR))
+            self._add_shape("/seapot/local_goals", mark, cells=goals[:, :2], headings=goals[:, 2])
         pts = cell_center(fr[:, :2]) + 0.28 * heading_vector(fr[:, 2])
         pos = np.concatenate([pts, np.full((len(pts), 1), FLOOR_TOP + 0.25)], axis=1)
         shade = self.seapot.frontier_shade[:, None]

@@ -51,6 +51,9 @@ def heading_wxyz(heading: int) -> tuple[float, float, float, float]:
 
 TILE = (0.96, 0.96, 0.05)
 MARK = (0.22, 0.22, 0.22)
+GOAL_POST = (0.34, 0.34, 0.6)  # a local goal's mark: bigger than the frontier's, framed in black
+GOAL_FRAME = (0.46, 0.46, 0.56)
+LOCAL_GOAL_COLOR = (190, 255, 0)
 CLOSURE_OPACITY = 0.55
 
 
