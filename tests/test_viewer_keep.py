@@ -19,7 +19,9 @@ from voxelhome.blocks import OBSTACLE
 from voxelhome.errors import WorldEditError
 from web.ahead import cell_to_block, walk, way_cells
 from web.app import ViewerApp
+from web.checks import edit_problem
 from web.keep import UserEdit, safe_stem, when
+from web.legend import legend_entries
 from web.readout import explain_mode
 from web.scenarios import resolve_scenario
 from web.tomlout import dumps
@@ -286,4 +288,22 @@ def test_the_best_local_goals_are_marked_apart_from_the_other_frontier_states(ap
     frontier = {tuple(int(v) for v in c) for c in env.state_cells(list(ev.frontier))}
     drawn = app.scene.drawn["/seapot/local_goals"]
     assert goals and {tuple(int(v) for v in c) for c in drawn["cells"]} == goals and goals < frontier
-    assert "best local goal" in [name for name, _, _ in __import__("web.legend").legend.legend_entries()]
+    assert "best local goal" in [name for name, _, _ in legend_entries()]
+
+
+@pytest.mark.parametrize("name", ["07_obstacle_dropped_mid_episode.toml", "14_malmo_cliff_walking.toml"])
+def test_a_saved_scenario_keeps_the_files_own_events_and_worlds(tmp_path, name):
+    spec = str(ROOT / "scenarios" / name)
+    with ViewerApp(resolve_scenario(spec), shadows=False, playing=False, save_dir=str(tmp_path)) as a:
+        a.start(port=0)
+        world = a.env.unwrapped.world
+        cell = next((x, y) for y in range(world.depth) for x in range(world.width)
+                    if not world.is_blocked(x, y) and edit_problem(a.env, x, y) is None
+                    and (x, y) != a.agent_pose()[:2])
+        a.place_obstacle(*cell)
+        path, _ = a.keeper.save_scenario()
+        original = load_scenario(spec)
+    saved = load_scenario(path)  # from another folder: a Malmo mission's path still resolves
+    assert [e.cells for e in saved.events] == [e.cells for e in original.events] + [(cell,)]
+    assert saved.world_source == original.world_source and saved.task == original.task
+    assert saved.run.runs == 1 and saved.run.episodes >= 2
