@@ -221,6 +221,7 @@ def bench_cold_start() -> None:
     from test_viewer_browser import READY
 
     rows = {}
+    load_before = os.getloadavg()[0]
     with sync_playwright() as pw:
         browser = pw.chromium.launch(executable_path=CHROMIUM, args=FLAGS)
         for warm in (True, False):
@@ -245,14 +246,17 @@ def bench_cold_start() -> None:
                 page.close()
                 rows[warm] = (address_s, page_s, agent_s, last["pause_s"])
         browser.close()
-    print("start-up on a cold numba cache (household; seconds from spawning the viewer's process):")
+    load_after = os.getloadavg()[0]
+    print("start-up on a cold numba cache (household; seconds from spawning the viewer's process; "
+          f"load average {load_before:.2f} before, {load_after:.2f} after, on {os.cpu_count()} cores):")
     print(f"  {'':28s}{'address':>9s}{'page ready':>12s}{'agent ready':>13s}{'first-detection pause':>23s}")
     for warm, label in ((True, "kernels warmed at start-up"), (False, "baseline: no warm-up")):
         # (before issue 15 the page also waited for the agent: its "page ready" was "agent ready")
         a, p, r, d = rows[warm]
         print(f"  {label:28s}{a:9.2f}{p:12.2f}{r:13.2f}{d:23.2f}")
     a, p, r, d = rows[True]
-    print(f"  targets: page ready < 5 s: {'met' if p < 5 else 'MISSED'}; first-detection pause < 0.5 s: "
+    print(f"  targets: page ready < 5 s: {'met' if p < 5 else 'MISSED'}; agent moves (agent ready) <= 5 s (issue 24): "
+          f"{'met' if r <= 5 else 'MISSED'}; first-detection pause < 0.5 s: "
           f"{'met' if d < 0.5 else 'MISSED'} (baseline pause {rows[False][3]:.2f} s, ratio {rows[False][3] / d:.0f}x)")
 
 
