@@ -307,3 +307,14 @@ def test_a_saved_scenario_keeps_the_files_own_events_and_worlds(tmp_path, name):
     assert [e.cells for e in saved.events] == [e.cells for e in original.events] + [(cell,)]
     assert saved.world_source == original.world_source and saved.task == original.task
     assert saved.run.runs == 1 and saved.run.episodes >= 2
+
+
+def test_a_page_cannot_make_the_server_write_without_end(app, monkeypatch):
+    import web.keep
+    monkeypatch.setattr(web.keep, "MAX_FILES", 3)
+    for _ in range(3):
+        path, _ = app.keeper.export_run()
+        assert path.parent == app.keeper.save_dir
+    with pytest.raises(ValueError, match="written its 3 files"):
+        app.keeper.save_scenario()
+    assert len(list(app.keeper.save_dir.iterdir())) == 3

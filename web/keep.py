@@ -27,6 +27,7 @@ from web.methods import method_params
 from web.tomlout import dumps
 
 DEFAULT_SAVE_DIR = "viewer-saves"  # relative to where `seapot serve` runs
+MAX_FILES = 200  # files one server writes at most (pages could ask for one a tenth of a second)
 
 
 @dataclass(frozen=True)
@@ -195,10 +196,13 @@ class EditKeeper:
         return self._write("json", text), text
 
     def _write(self, suffix: str, text: str) -> Path:
+        serial = next(self._serial)
+        if serial > MAX_FILES:
+            raise ValueError(f"this viewer has written its {MAX_FILES} files; restart seapot serve to write more")
         self.save_dir.mkdir(parents=True, exist_ok=True)
         stamp = time.strftime("%Y%m%d-%H%M%S")
         kind = "scenario" if suffix == "toml" else "run"
-        path = self.save_dir / f"{safe_stem(self.app.scenario.name)}-{kind}-{stamp}-{next(self._serial)}.{suffix}"
+        path = self.save_dir / f"{safe_stem(self.app.scenario.name)}-{kind}-{stamp}-{serial}.{suffix}"
         atomic_write(path, text)
         return path
 
