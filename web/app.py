@@ -4,9 +4,11 @@
 made by the scenario as `seapot run` makes them, `web.scenarios`; tests may inject an
 `agent_factory(env, method, params)`) and composes the parts, each owning its own state:
 `web.network` (ports, address, the guarded server), `web.guard` (every client message checked),
-`web.runner` (the stepping thread, speed, supervision), `web.edits` (click edits and their
-checks), `web.camera`, `web.panel` (the widgets and what they do), `web.display` (status, log,
-plots) and `web.record` (what the agent has said). docs/viewer.md has the layout.
+`web.runner` (the stepping thread, speed, supervision), `web.restarts` (building a run, the
+newest restart asked for winning), `web.edits` (click edits and their checks), `web.keep` (the
+visitor's edits kept, undone, saved), `web.camera`, `web.panel` (the widgets and what they do),
+`web.display` (status, log, plots) and `web.record` (what the agent has said). docs/viewer.md
+has the layout.
 
 GUI callbacks and clicks run on viser's thread pool, the stepping loop on its own thread. Two
 locks keep them apart, always taken in this order: `run_lock` (the current run, swapped on a
@@ -28,6 +30,7 @@ from web.display import Display
 from web.edits import RAY_LIMIT, Editor  # noqa: F401 (RAY_LIMIT: as before the split)
 from web.gate import AUTO, Gate, is_loopback
 from web.ghost import Ghost
+from web.keep import DEFAULT_SAVE_DIR, EditKeeper
 from web.guard import RATES, RESTART_COST, Guard  # noqa: F401 (RATES, RESTART_COST: as before the split)
 from web.methods import AgentFactory
 from web.network import (PortInUseError, check_port_free, exposure_markdown, free_port, open_server,  # noqa: F401
@@ -36,9 +39,9 @@ from web.panel import COMPARE_METHOD, INTEGER_INCRS, KEYS, Panel, n_max  # noqa:
 from web.readout import RunReadout
 from web.record import HISTORY_CAP, RunRecord, RunStats  # noqa: F401
 from web.runner import MAX_STEPS_PER_TICK, PLOT_PERIOD, SPEED_RANGE, STEPPER_FAILURES, Runner, clamp_speed  # noqa: F401
+from web.restarts import Restarts
 from web.scenarios import ViewerScenario, resolve_scenario
 from web.scene import HouseScene
-from web.warmup import warm_up
 
 
 def _delegate(part: str, func, name: str | None = None):
@@ -63,11 +66,13 @@ class ViewerApp:
         playing: start playing at once.
         compare: run R-MAX without transfer beside the agent (a ghost on the same edits).
         warm: warm the numba kernels before the first step (`web.warmup`).
+        save_dir: where "Save as scenario" and "Export run" write (`web.keep`; the page never
+            chooses a path).
     """
 
     def __init__(self, scenario: ViewerScenario | None = None, agent_factory: AgentFactory | None = None,
                  shadows: bool = True, speed: float = 6.0, playing: bool = True, compare: bool = False,
-                 warm: bool = True) -> None:
+                 warm: bool = True, save_dir: str | None = None) -> None:
         self.scenario = scenario or resolve_scenario(None)
         self.agent_factory = agent_factory
         self.shadows = shadows
@@ -98,6 +103,8 @@ class ViewerApp:
         self.runner = Runner(self, speed, playing)
         self.camera = Camera(self)
         self.editor = Editor(self)
+        self.keeper = EditKeeper(self, save_dir or DEFAULT_SAVE_DIR)
+        self.restarts = Restarts(self)
         self.panel = Panel(self)
         self.display = Display(self)
 
@@ -169,6 +176,7 @@ class ViewerApp:
         self.display.refresh(force=True)
         server.scene.on_click()(lambda ev: self.editor.on_click(ev, remove=self.panel.click_removes()))
         server.scene.on_click(modifier="shift")(lambda ev: self.editor.on_click(ev, remove=True))
+        server.on_client_connect(self.camera.watch)
         self.guard = Guard(server, self.note)
         self.guard.install(self.panel.gui)
         self.runner.start()
@@ -198,54 +206,7 @@ class ViewerApp:
         self.close()
 
     # -- the run ---------------------------------------------------------------------------
-    def restart(self, scenario: ViewerScenario | None = None, method: str | None = None,
-                params: dict | None = None, compare: bool | None = None) -> None:
-        """Start over in a pristine source world, with a new agent of `method`.
-
-        Raises:
-            ConfigError: from the factory, for an unknown method or bad parameters.
-        """
-        scenario = scenario or self.scenario
-        method = method or self.method
-        params = {**self.params, **(params or {})}
-        compare = self.compare if compare is None else compare
-        # Built before taking the run lock: the page and the current run stay live meanwhile.
-        if self.warm and self.agent_factory is None:  # a method's first run compiles its kernels here
-            spent = warm_up(scenario, [method] + ([COMPARE_METHOD] if compare else []), params)
-            if spent:
-                self.warmup_report = spent
-        bus = EventBus()
-        env, agent, driver, schedule = scenario.start(method, params, bus, self.agent_factory)
-        ghost = Ghost.start(scenario, COMPARE_METHOD, params, on_episode=self.record.mark_dirty) if compare else None
-        from seapot.envs.contract import contract
-
-        with self.run_lock:
-            reframe = self.driver is None or scenario is not self.scenario
-            if self.env is not None:
-                self.env.close()
-            if self.ghost is not None:
-                self.ghost.close()
-            self.scenario, self.method, self.params, self.compare = scenario, method, params, compare
-            self.env, self.agent, self.bus, self.driver, self.schedule = env, agent, bus, driver, schedule
-            self.ghost = ghost
-            self.record.reset()
-            self.readout = RunReadout(contract(env).n_states, self.state_text)
-            bus.subscribe(self.record.on_event)
-            bus.subscribe(self.readout)
-            self.scene.bind(env, bus, agent)
-            if reframe:
-                self.camera.frame()
-            if schedule is not None:
-                with env.unwrapped.world.lock:
-                    schedule.apply_due(driver)  # what the file scripts for before the first step
-            driver.reset()
-            self.scene.show_ghost(*((ghost.env.unwrapped, ghost.state) if ghost is not None else (None, None)))
-            self.scene.show_state(driver.state)
-            self.scene.flush()
-            self.record.record_reading(self.agent, driver.state, None)
-            self.panel.sync_setup()
-            self.record.mark_dirty()
-            self.display.refresh(force=True)
+    restart = _delegate("restarts", Restarts.restart)
 
     step = _delegate("runner", Runner.step)
     manual = _delegate("runner", Runner.manual)
@@ -262,6 +223,12 @@ class ViewerApp:
         self.stats.last_event = text
         self.readout.note(self.stats.episode, self.stats.step, text)
         self.display.refresh(force=True)
+
+    def change_undone(self, x: int, y: int) -> None:
+        """What stood at (x, y) was taken away: if the detected change faced it, its sub-space
+        goes from the scene and the status (`HouseScene.change_undone`)."""
+        if self.scene.change_undone(x, y):
+            self.readout.forget_subspace()
 
     # -- what the run shows ----------------------------------------------------------------
     def state_text(self, state: int) -> str:

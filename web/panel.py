@@ -9,12 +9,12 @@ What the panel shows as the run goes (status, log, plots) is `web.display`.
 
 from __future__ import annotations
 
-import threading
 from pathlib import Path
 
 import numpy as np
 
 from seapot.exceptions import ConfigError
+from web.editpanel import build_edit_controls
 from web.legend import legend_html
 from web.methods import method_names, method_title
 from web.runner import SPEED_RANGE
@@ -29,6 +29,18 @@ INTEGER_INCRS = tuple(float(m * 10 ** e) for e in range(7) for m in (1, 2, 5))
 # has no server-side switch for them), so I / J / L do the same without touching the camera.
 KEYS = (("forward", "forward (up / I)", ("arrowup", "I")), ("left", "turn left (left / J)", ("arrowleft", "J")),
         ("right", "turn right (right / L)", ("arrowright", "L")), ("use", "pick up / put down (space)", ("space",)))
+
+
+# The status stays in view while the panel scrolls: the element after this marker is made
+# sticky (viser draws an html element's content as given; the ancestors' overflow must be
+# visible for `position: sticky` to hold inside the panel's scroll area).
+PIN_STATUS = """<span data-seapot-pin></span><style>
+.mantine-ScrollArea-viewport div:has([data-seapot-pin]) { overflow: visible !important; }
+div:has(> [data-seapot-pin]) { display: none; }
+div:has(> [data-seapot-pin]) + div { position: sticky; top: 0; z-index: 3; background: var(--mantine-color-body);
+  border-bottom: 1px solid var(--mantine-color-default-border); padding-bottom: 0.3em;
+  box-shadow: 0 -1em 0 var(--mantine-color-body); }
+</style>"""
 
 
 def n_max(world) -> int:
@@ -50,23 +62,24 @@ class Panel:
         self.gui: dict[str, object] = {}
         self.choices: dict[str, str] = {}  # scenario menu label -> what `resolve_scenario` takes
         self.method_titles: dict[str, str] = {}  # method menu entry -> method name
-        self._restarting = threading.Lock()  # one restart from the page at a time
 
     def build(self) -> None:
         app, g = self.app, self.gui
         gui = app.server.gui
         if app.exposed:
             g["exposure"] = gui.add_markdown(app.exposure_markdown())
+        g["pin"] = gui.add_html(PIN_STATUS)
         g["status"] = gui.add_markdown("*Preparing the agent...*")
         tabs = gui.add_tab_group()
         g["tabs"] = tabs
         with tabs.add_tab("Run"):
             g["play"] = gui.add_button("Pause" if app.playing else "Play")
             g["step"] = gui.add_button("Step")
-            g["reset"] = gui.add_button("Reset (source world, new agent)")
+            g["reset"] = gui.add_button("Reset (new agent; your edits stay)")
             g["speed"] = gui.add_slider("Steps / s", min=SPEED_RANGE[0], max=SPEED_RANGE[1], step=1,
                                         initial_value=min(max(app.speed, SPEED_RANGE[0]), SPEED_RANGE[1]))
             g["pause_on_change"] = gui.add_checkbox("Pause on change detected", initial_value=app.pause_on_change)
+            build_edit_controls(app, gui, g)
             with gui.add_folder("Event log (newest first)"):
                 g["log"] = gui.add_markdown(app.readout.log_markdown())
             with gui.add_folder("Keyboard: take over the agent", expand_by_default=False):
@@ -211,16 +224,8 @@ class Panel:
         return next((t for t, n in self.method_titles.items() if n == method), method_title(method))
 
     def restart_from_gui(self, scenario, method, params, compare=None) -> None:
-        if not self._restarting.acquire(blocking=False):  # pages asking again meanwhile are told so
-            self.app.note("a restart is already under way; wait for it")
-            return
-        try:
-            self.app.restart(scenario, method, params, compare)
-        except ConfigError as exc:
-            self.app.note(f"cannot restart: {exc}")
-        finally:
-            self._restarting.release()
-        self.app.runner.ensure()
+        """A restart the page asked for: the newest asked for wins (`web.restarts`)."""
+        self.app.restarts.ask(scenario, method, params, compare)
 
     def sync_setup(self) -> None:
         """After a restart: the reward plot's series and the n slider's range fit the new run."""
