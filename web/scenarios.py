@@ -3,7 +3,7 @@ its controls chose.
 
 Every scenario is a TOML file: the houses as built live in `scenarios/houses/` (the menu's
 first entries, by name), the worked examples with their checks in `scenarios/`. A run starts
-the way `seapot run` starts one (`Scenario.start_run`: its own source task, target world,
+the way `seapot run` starts one (`seapot.run.start_run`: its own source task, target world,
 scripted events and seeds), so what the viewer shows is what the headless runner measures.
 `resolve_scenario` also accepts a voxelhome env id or a house name, which it turns into the
 same kind of scenario (the house as built, the env's task).
@@ -26,7 +26,7 @@ from web.methods import method_params
 SCENARIO_DIR = Path(__file__).resolve().parents[1] / "scenarios"
 HOUSES_DIR = SCENARIO_DIR / "houses"
 DEFAULT = "household"
-VIEWER_PARAMS = {"n": 3, "active_epsilon": 0.0}  # the sliders' start, unless the file says otherwise
+VIEWER_PARAMS = {"n": 3, "active_epsilon": 0.0}  # the default method's sliders at start, unless the file says otherwise
 
 
 class RunParts(NamedTuple):
