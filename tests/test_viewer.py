@@ -1035,3 +1035,22 @@ def test_no_file_in_web_is_over_350_lines():
     lengths = {p.name: len(p.read_text().splitlines()) for p in sorted(web_dir.glob("*.py"))}
     long = {name: n for name, n in lengths.items() if n > 350}
     assert not long, f"web/ files over 350 lines (split them by concern): {long}"
+
+
+def test_the_ghost_can_be_the_same_agent_without_sub_spaces():
+    # --compare-with no_subspace: beside SEAPoT, the target model and planning alone, on the
+    # same edits, so a visitor sees what the sub-spaces add. The agent's active-exploration
+    # slider stays its own (the ghost would extract active sub-spaces with it).
+    scenario = resolve_scenario("household-nav", params={"active_epsilon": 0.2})
+    with ViewerApp(scenario, shadows=False, playing=False, compare=True, compare_with="no_subspace") as app:
+        app.start(port=0)
+        assert app.ghost.method == "no_subspace" and app.ghost.agent.config.active_epsilon == 0.0
+        assert app.agent.config.active_epsilon == 0.2
+        assert not app.ghost.agent.config.signals
+        app.display.refresh(force=True)
+        labels = [s["label"] for s in app.panel.gui["reward_plot"].series]
+        assert labels[-1].endswith("(ghost)") and labels[-1] != "R-MAX, no transfer (ghost)"
+        app.step(30)
+        assert not app.ghost.agent.regions
+    with pytest.raises(ConfigError, match="unknown method"):
+        ViewerApp(resolve_scenario("household-nav"), compare_with="nothing")

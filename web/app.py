@@ -22,6 +22,7 @@ import threading
 
 import viser
 
+from seapot import registry
 from seapot.driver import Driver
 from seapot.events import EventBus
 from voxelhome.world import HEADING_DX, HEADING_DY
@@ -64,7 +65,9 @@ class ViewerApp:
         shadows: let the lights cast shadows (slow in software WebGL; tests turn them off).
         speed: agent steps per second while playing.
         playing: start playing at once.
-        compare: run R-MAX without transfer beside the agent (a ghost on the same edits).
+        compare: run `compare_with` beside the agent (a ghost on the same edits).
+        compare_with: the ghost's method: R-MAX without transfer (the paper's comparison), or
+            `no_subspace`, to see what the sub-spaces add (say where an obstacle is removed).
         warm: warm the numba kernels before the first step (`web.warmup`).
         save_dir: where "Save as scenario" and "Export run" write (`web.keep`; the page never
             chooses a path).
@@ -72,11 +75,12 @@ class ViewerApp:
 
     def __init__(self, scenario: ViewerScenario | None = None, agent_factory: AgentFactory | None = None,
                  shadows: bool = True, speed: float = 6.0, playing: bool = True, compare: bool = False,
-                 warm: bool = True, save_dir: str | None = None) -> None:
+                 warm: bool = True, save_dir: str | None = None, compare_with: str = COMPARE_METHOD) -> None:
         self.scenario = scenario or resolve_scenario(None)
         self.agent_factory = agent_factory
         self.shadows = shadows
         self.compare = compare
+        self.compare_with = registry.get_method(compare_with).name  # unknown: a one-line ConfigError
         self.warm = warm
         self.method = self.scenario.method
         self.params = dict(self.scenario.params)

@@ -14,7 +14,7 @@ import time
 import numpy as np
 
 from web.methods import method_title
-from web.panel import COMPARE_METHOD, INTEGER_INCRS
+from web.panel import INTEGER_INCRS
 from web.readout import explain_mode
 from web.runner import PLOT_PERIOD
 from web.safety import md_escape
@@ -84,7 +84,7 @@ class Display:
         gui = app.panel.gui
         series = [{"label": "episode"}, {"label": app.panel.title_of(app.method), "stroke": "#2a6", "width": 2}]
         if app.compare:
-            series.append({"label": f"{method_title(COMPARE_METHOD)} (ghost)", "stroke": "#999", "width": 2,
+            series.append({"label": f"{method_title(app.compare_with)} (ghost)", "stroke": "#999", "width": 2,
                            "dash": [6, 4]})
         old = gui.get("reward_plot")
         if old is not None and [s.get("label") for s in old.series] == [s["label"] for s in series]:

@@ -1,4 +1,5 @@
-"""The side-by-side run: R-MAX without transfer (or any method) beside the viewer's agent.
+"""The side-by-side run: R-MAX without transfer (or `no_subspace`, or any method) beside the
+viewer's agent.
 
 The paper's comparison is transfer against learning from nothing on the same target. A `Ghost`
 is a second run of the viewer's scenario (the same seeds and scripted events, so both meet the
@@ -16,6 +17,8 @@ from seapot.driver import Driver
 from seapot.events import EpisodeEnded, EventBus
 from voxelhome.errors import WorldEditError
 from voxelhome.world import FEET
+
+OWN_SLIDERS = ("active_epsilon",)  # slider values the ghost never takes from the agent's run
 
 
 @dataclass
@@ -37,6 +40,9 @@ class Ghost:
         `on_episode()`, if given, is called after each of its episodes ends.
         """
         bus = EventBus()
+        # The agent's exploration-rate slider is the agent's own: a `no_subspace` ghost given
+        # it would extract (active) sub-spaces, which is what it is there to leave out.
+        params = {k: v for k, v in params.items() if k not in OWN_SLIDERS}
         env, agent, driver, schedule = scenario.start(method, params, bus, None)
         ghost = cls(method, env, agent, driver, schedule)
 

@@ -108,7 +108,7 @@ class Panel:
                                     step=1, initial_value=n)
             g["active_epsilon"] = gui.add_slider("SEAPoT active exploration (epsilon)", min=0.0, max=1.0, step=0.01,
                                                  initial_value=float(app.params.get("active_epsilon", 0.0)))
-            g["compare"] = gui.add_checkbox(f"Side by side: {method_title(COMPARE_METHOD)} as a ghost",
+            g["compare"] = gui.add_checkbox(f"Side by side: {method_title(app.compare_with)} as a ghost",
                                             initial_value=app.compare)
             g["apply"] = gui.add_button("Apply and restart")
             gui.add_markdown("*Mode* is which policy chose the agent's last action: **source** (the source "

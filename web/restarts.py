@@ -16,7 +16,6 @@ from seapot.events import EventBus
 from seapot.exceptions import ConfigError
 from web.ghost import Ghost
 from web.methods import method_title
-from web.panel import COMPARE_METHOD
 from web.readout import RunReadout
 from web.safety import md_escape
 from web.scenarios import ViewerScenario
@@ -91,12 +90,12 @@ class Restarts:
         compare = app.compare if compare is None else compare
         # Built before taking the run lock: the page and the current run stay live meanwhile.
         if app.warm and app.agent_factory is None:  # a method's first run compiles its kernels here
-            spent = warm_up(scenario, [method] + ([COMPARE_METHOD] if compare else []), params)
+            spent = warm_up(scenario, [method] + ([app.compare_with] if compare else []), params)
             if spent:
                 app.warmup_report = spent
         bus = EventBus()
         env, agent, driver, schedule = scenario.start(method, params, bus, app.agent_factory)
-        ghost = Ghost.start(scenario, COMPARE_METHOD, params, on_episode=app.record.mark_dirty) if compare else None
+        ghost = Ghost.start(scenario, app.compare_with, params, on_episode=app.record.mark_dirty) if compare else None
         from seapot.envs.contract import contract
 
         with app.run_lock:

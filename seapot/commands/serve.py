@@ -80,7 +80,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="override a value of the scenario, e.g. --set agent.n=4 --set agent.active_epsilon=0.05 "
                              "(repeatable; values in TOML syntax; as seapot run)")
     parser.add_argument("--compare", action="store_true",
-                        help="run R-MAX without transfer beside the agent, as a ghost on the same edits")
+                        help="run R-MAX without transfer (or --compare-with's method) beside the agent, "
+                             "as a ghost on the same edits")
+    parser.add_argument("--compare-with", default="rmax", metavar="METHOD",
+                        help="the ghost's method (default rmax; no_subspace shows what the sub-spaces add)")
     parser.add_argument("--speed", type=float, default=6.0,
                         help=f"agent steps per second ({SPEED_RANGE[0]}..{SPEED_RANGE[1]}, default 6)")
     parser.add_argument("--paused", action="store_true", help="start paused")
@@ -115,7 +118,8 @@ def run(args: argparse.Namespace) -> int:
     for w in scenario.file.warnings:
         print(f"warning: {terminal_safe(w)}", file=sys.stderr)
     app = ViewerApp(scenario, shadows=not args.no_shadows, speed=args.speed, playing=not args.paused,
-                    compare=args.compare, save_dir=args.save_dir)
+                    compare=args.compare, save_dir=args.save_dir,
+                    compare_with=args.compare_with)
     token = None if args.no_token else (args.token.strip() if args.token is not None else AUTO)
     # The page is up; the agent is prepared behind it.
     url = app.start(args.host, args.port, wait=False, token=token, origins=tuple(args.origins))
