@@ -1054,3 +1054,22 @@ def test_the_ghost_can_be_the_same_agent_without_sub_spaces():
         assert not app.ghost.agent.regions
     with pytest.raises(ConfigError, match="unknown method"):
         ViewerApp(resolve_scenario("household-nav"), compare_with="nothing")
+
+
+def test_cell_coordinates_run_along_the_house_edges_and_follow_the_labels_layer():
+    # viser reports clicks, not hover: the log's "(4, 6)" is found by the numbers along the
+    # north (x) and west (y) edges, one per column and row.
+    with ViewerApp(resolve_scenario("household-nav"), shadows=False, playing=False) as app:
+        app.start(port=0)
+        world = app.env.unwrapped.world
+        axes = {n: app.scene._handles[n] for n in app.scene.node_names() if n.startswith("/axes/")}
+        assert len(axes) == world.width + world.depth
+        assert axes["/axes/x0"].text == "x 0" and axes[f"/axes/x{world.width - 1}"].text == str(world.width - 1)
+        assert axes["/axes/y6"].text == "6"
+        x4, y6 = axes["/axes/x4"].position, axes["/axes/y6"].position
+        assert 4 < x4[0] < 5 and -0.5 < x4[1] <= 0  # column 4, at the north edge (display y = -row)
+        assert 0 <= y6[0] < 0.5 and -7 < y6[1] < -6  # row 6, at the west edge
+        app.scene.set_toggles(labels=False)
+        assert not any(h.visible for h in axes.values())
+        app.scene.set_toggles(labels=True)
+        assert all(h.visible for h in axes.values())

@@ -108,11 +108,12 @@ class HouseScene(AgentFigures, SeapotOverlays):
             self._ghost_pose = None
             self._task_vars = None
             self.seapot = SeapotState()
-            for name in ("/seapot", "/layers", "/landmarks", "/item", "/trail", "/agent", "/agent_view", "/ghost"):
+            for name in ("/seapot", "/layers", "/landmarks", "/axes", "/item", "/trail", "/agent", "/agent_view", "/ghost"):
                 self._remove_prefix(name)
         self.rebuild_house()  # outside the scene lock: it takes the world's lock first
         with self._lock:
             self._draw_landmarks()
+            self._draw_axes()
             self._draw_agent_nodes()
             self._draw_seapot()
 
@@ -161,6 +162,23 @@ class HouseScene(AgentFigures, SeapotOverlays):
                 f"{base}/label", " / ".join(n.replace("_", " ") for n in names), position=(cx, cy, FLOOR_TOP + 2.4),
                 anchor="bottom-center", visible=self.toggles.labels)
 
+    def _draw_axes(self) -> None:
+        """Cell coordinates along the house's north and west edges, so a cell the log names
+        ("(4, 6) is blocked") can be found (viser reports clicks, not the pointer's hover). The
+        numbers sit just inside the edges: the opening view fills the page, so outside them
+        they would be off it."""
+        world = self._env.world
+        for x in range(world.width):
+            (cx, _), = cell_center([(x, 0)])
+            self._handles[f"/axes/x{x}"] = self.server.scene.add_label(
+                f"/axes/x{x}", f"x {x}" if x == 0 else str(x), position=(cx, -0.02, FLOOR_TOP),
+                anchor="top-center", visible=self.toggles.labels)
+        for y in range(world.depth):
+            (_, cy), = cell_center([(0, y)])
+            self._handles[f"/axes/y{y}"] = self.server.scene.add_label(
+                f"/axes/y{y}", f"y {y}" if y == 0 else str(y), position=(0.02, cy, FLOOR_TOP),
+                anchor="center-left", visible=self.toggles.labels)
+
     def set_toggles(self, **changes: bool) -> None:
         """Switch layers on or off (see `LayerToggles`) and redraw what they affect."""
         with self._lock:
@@ -172,8 +190,9 @@ class HouseScene(AgentFigures, SeapotOverlays):
                 return
             self._draw_seapot()
             self._draw_optional_layers()
-            for name in self._env.world.landmarks:
-                h = self._handles.get(f"/landmarks/{name}/label")
+            labels = [f"/landmarks/{name}/label" for name in self._env.world.landmarks]
+            for name in labels + [n for n in self._handles if n.startswith("/axes/")]:
+                h = self._handles.get(name)
                 if h is not None:
                     h.visible = self.toggles.labels
             self._trail_dirty = self._view_dirty = True
