@@ -166,12 +166,20 @@ def _layout(succ, cont, rsa, order):
     for i in range(n_active):
         active[order[i]] = True
         rank[order[i]] = i
-    comp, _ = _scc(succ, cont, active)
-    sort_key = np.empty(n_active, np.int64)  # unique, as ranks are: the order is that of a lexsort
+    comp, n_comp = _scc(succ, cont, active)
+    # Active states by (component, rank in `order`): walking `order` (rank order) into one
+    # bucket per component is that lexsort without a sort (numba's argsort alone took 3 s
+    # to compile, on the viewer's cold start).
+    start = np.zeros(n_comp + 1, np.int64)
     for i in range(n_active):
-        s = order[i]
-        sort_key[i] = comp[s] * n_active + rank[s]
-    act = order[np.argsort(sort_key)].astype(np.int64)
+        start[comp[order[i]] + 1] += 1
+    for c in range(n_comp):
+        start[c + 1] += start[c]
+    act = np.empty(n_active, np.int64)
+    for i in range(n_active):
+        c = comp[order[i]]
+        act[start[c]] = order[i]
+        start[c] += 1
     perm = np.empty(s_count, np.int64)
     perm[:n_active] = act
     j = n_active
@@ -180,12 +188,16 @@ def _layout(succ, cont, rsa, order):
             perm[j] = s
             j += 1
     succ_p, cont_p, rsa_p = _permute(succ, cont, rsa, perm)
-    starts = [0]
+    ptr = np.empty(n_active + 2, np.int64)
+    n_blocks = 0
+    ptr[0] = 0
     for i in range(1, n_active):
         if comp[act[i]] != comp[act[i - 1]]:
-            starts.append(i)
-    starts.append(n_active)
-    block_ptr = np.array(starts, np.int64)
+            n_blocks += 1
+            ptr[n_blocks] = i
+    n_blocks += 1
+    ptr[n_blocks] = n_active
+    block_ptr = ptr[:n_blocks + 1].copy()
     closed = _closed_blocks(succ_p, cont_p, rsa_p, block_ptr)
     return perm, succ_p, cont_p, rsa_p, block_ptr, closed, n_active
 

@@ -294,3 +294,12 @@ def test_sweeper_queue_breaks_ties_as_a_textbook_heap():
             s, sw.size = planning._heap_pop(sw.heap, sw.pos, sw.key, sw.size)
             got.append(s)
     assert got == _textbook_pops(ops)[0]
+
+
+def test_layout_of_a_model_with_every_state_pinned_has_one_empty_block():
+    rng = np.random.default_rng(0)
+    arrays = planning.PlanningArrays.from_mdp(random_mdp(rng, self_loops=True, p_done=0.05))
+    arrays.order = arrays.order[:0]
+    layout = arrays.layout()
+    assert layout.n_active == 0 and layout.block_ptr.tolist() == [0, 0]
+    assert sorted(layout.perm.tolist()) == list(range(arrays.n_states))
