@@ -3,12 +3,13 @@ detection's pause, mesh rebuild time, and click-to-highlight in Chromium.
 
 0. Start-up on a cold numba cache (a fresh NUMBA_CACHE_DIR, as in a fresh checkout): a child
    process starts the viewer as `seapot serve` does; the time from spawning it to (a) the
-   address printed and (b) a headless Chromium page showing the house (ready to click). Then,
-   in the same child, (c) when the agent is ready to step, and (d) the first-detection pause:
-   the longest single agent step from dropping an obstacle in its way to the local policy
-   being solved. Measured with the kernels warmed at start-up (`web.warmup`, what the viewer
-   does) and without (the baseline, as before issue 15), each on its own cold cache.
-   Targets (issue 15): (b) under 5 s, (d) under 0.5 s.
+   address printed, (b) a headless Chromium page showing the house (ready to click), (c) the
+   agent's first step done (it moves), and (d) the first-detection pause: the longest single
+   agent step from dropping an obstacle in its way, right after (c), to the local policy being
+   solved. Measured the viewer's way (kernels run as Python while a second process compiles
+   them, `web.precompile`; it also says when that process was done) and the baseline's (each
+   kernel compiles on its first call), each on its own cold cache.
+   Targets: (b) under 5 s (issue 15), (c) 5 s or less (issue 24), (d) under 0.5 s (issue 15).
 
 1. Mesh rebuild of the Minecraft-like house (exposed faces, numpy, plus the GLB encoding that
    is sent to the browser), against one trimesh box per solid voxel, measured in the same run.
@@ -182,23 +183,29 @@ def bench_browser(repeats: int, method: str | None, speed: float) -> None:
 
 def child_cold_start(warm: bool) -> None:
     """The child of `bench_cold_start`: start as `seapot serve` does, report on stdout."""
+    t0 = time.perf_counter()
+    if warm:  # `seapot serve`'s first act (seapot.commands.serve.run)
+        from web import precompile
+
+        precompile.shared().start()
     from web.app import ViewerApp
     from web.scenarios import resolve_scenario
 
     def say(**kw):
         print(json.dumps(kw), flush=True)
 
-    t0 = time.perf_counter()
     app = ViewerApp(resolve_scenario("household"), shadows=False, playing=False, warm=warm)
     url = app.start(port=0, wait=False)
     say(url=url, address_s=time.perf_counter() - t0)
     app.wait_ready()
+    app.step(1)  # the agent moves
     say(agent_ready_s=time.perf_counter() - t0)
     sys.stdin.readline()  # the parent has its page; now the detection
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
     from test_viewer_browser import face_sideways
 
     cell = face_sideways(app)
+    click_s = time.perf_counter() - t0
     app.place_obstacle(*cell)
     worst = 0.0
     for _ in range(200):
@@ -207,7 +214,13 @@ def child_cold_start(warm: bool) -> None:
         worst = max(worst, time.perf_counter() - t)
         if any(e.kind == "local_policy_solved" for e in app.events):
             break
-    say(pause_s=worst, events=[e.kind for e in app.events][:4])
+    compiled_s = None
+    if warm:
+        from web import precompile
+
+        precompile.shared().done.wait(180)
+        compiled_s = time.perf_counter() - t0
+    say(pause_s=worst, click_s=click_s, compiled_s=compiled_s, events=[e.kind for e in app.events][:4])
     app.close()
 
 
@@ -237,27 +250,28 @@ def bench_cold_start() -> None:
                 page.goto(first["url"])
                 page.wait_for_function(READY, timeout=60_000)
                 page_s = time.perf_counter() - t0
-                json.loads(child.stdout.readline())  # the agent is ready
-                agent_s = time.perf_counter() - t0
+                moved = json.loads(child.stdout.readline())  # on the child's clock, which began later
+                agent_s = moved["agent_ready_s"] + (address_s - first["address_s"])
                 child.stdin.write("go\n")
                 child.stdin.flush()
                 last = json.loads(child.stdout.readline())
                 child.wait(timeout=60)
                 page.close()
-                rows[warm] = (address_s, page_s, agent_s, last["pause_s"])
+                rows[warm] = (address_s, page_s, agent_s, last["pause_s"], last["click_s"], last["compiled_s"])
         browser.close()
     load_after = os.getloadavg()[0]
     print("start-up on a cold numba cache (household; seconds from spawning the viewer's process; "
           f"load average {load_before:.2f} before, {load_after:.2f} after, on {os.cpu_count()} cores):")
-    print(f"  {'':28s}{'address':>9s}{'page ready':>12s}{'agent ready':>13s}{'first-detection pause':>23s}")
-    for warm, label in ((True, "kernels warmed at start-up"), (False, "baseline: no warm-up")):
-        # (before issue 15 the page also waited for the agent: its "page ready" was "agent ready")
-        a, p, r, d = rows[warm]
-        print(f"  {label:28s}{a:9.2f}{p:12.2f}{r:13.2f}{d:23.2f}")
-    a, p, r, d = rows[True]
-    print(f"  targets: page ready < 5 s: {'met' if p < 5 else 'MISSED'}; agent moves (agent ready) <= 5 s (issue 24): "
-          f"{'met' if r <= 5 else 'MISSED'}; first-detection pause < 0.5 s: "
-          f"{'met' if d < 0.5 else 'MISSED'} (baseline pause {rows[False][3]:.2f} s, ratio {rows[False][3] / d:.0f}x)")
+    print(f"  {'':34s}{'address':>9s}{'page ready':>12s}{'agent moves':>13s}{'first-detection pause':>23s}")
+    for warm, label in ((True, "Python until compiled (the viewer)"), (False, "baseline: compile on first call")):
+        a, p, r, d, c, _ = rows[warm]
+        print(f"  {label:34s}{a:9.2f}{p:12.2f}{r:13.2f}{d:17.2f} (at {c:.1f} s)")
+    a, p, r, d, c, k = rows[True]
+    print(f"  the second process had compiled every kernel {k:.1f} s after launch; "
+          "a detection after that pauses as on a warm cache")
+    print(f"  targets: page ready < 5 s: {'met' if p < 5 else 'MISSED'}; agent moves <= 5 s (issue 24): "
+          f"{'met' if r <= 5 else 'MISSED'}; first-detection pause < 0.5 s (issue 15): "
+          f"{'met' if d < 0.5 else 'MISSED'} (baseline pause {rows[False][3]:.2f} s)")
 
 
 def main() -> None:

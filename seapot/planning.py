@@ -181,7 +181,8 @@ def _layout(succ, cont, rsa, order):
         act[start[c]] = order[i]
         start[c] += 1
     perm = np.empty(s_count, np.int64)
-    perm[:n_active] = act
+    for i in range(n_active):  # a loop, not `perm[:n_active] = act`: a slice assignment's
+        perm[i] = act[i]       # shape-mismatch error message took 2.3 s to compile
     j = n_active
     for s in range(s_count):
         if not active[s]:

@@ -105,7 +105,7 @@ def _bfs(succ, known, start, n, actions, stop, use_stop):
         lo, hi = hi, count
         if lo == hi:
             break
-    return np.sort(order[:count])
+    return _sorted(order, count)
 
 
 @numba.njit(cache=True)
@@ -124,7 +124,35 @@ def _frontier(succ, known, members, actions):
                         seen[t] = True
                         out[count] = t
                         count += 1
-    return np.sort(out[:count])
+    return _sorted(out, count)
+
+
+@numba.njit(cache=True)
+def _sorted(x, count):
+    """A sorted copy of x[:count] (distinct states), by heapsort: numba's np.sort took 1.3 s
+    to compile, on the viewer's cold start; this takes a tenth of it."""
+    out = x[:count].copy()
+    for start in range(count // 2 - 1, -1, -1):
+        _sift(out, start, count)
+    for end in range(count - 1, 0, -1):
+        out[0], out[end] = out[end], out[0]
+        _sift(out, 0, end)
+    return out
+
+
+@numba.njit(cache=True, inline="always")
+def _sift(a, root, end):
+    """Move a[root] down the max-heap a[:end]."""
+    while True:
+        child = 2 * root + 1
+        if child >= end:
+            return
+        if child + 1 < end and a[child + 1] > a[child]:
+            child += 1
+        if a[root] >= a[child]:
+            return
+        a[root], a[child] = a[child], a[root]
+        root = child
 
 
 @dataclass

@@ -378,7 +378,12 @@ def _slot_of(succ, prob, s, a, s2):
 def _greedy(succ, cont, rsa, value, s, gamma, prefer, tie):
     """(action, how many tie for best): `prefer` if within `tie` of the best."""
     q = planning.q_state(succ, cont, rsa, value, s, gamma)
-    best = q.max()
+    best = q[0]
+    for a in range(1, q.shape[0]):  # q.max() by hand (NaN wins, as there): its compile took
+        if q[a] > best or np.isnan(q[a]):  # 0.5 s of the viewer's cold start
+            best = q[a]
+            if np.isnan(best):
+                break
     if q[prefer] >= best - tie:
         return prefer, 1
     first, n = -1, 0

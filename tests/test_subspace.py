@@ -125,3 +125,14 @@ def test_compiled_closure_and_frontier_match_the_definitions():
         assert c.tolist() == _reference_closure(reach, s, n, NAV)
         beyond = {int(t) for x in c for a in NAV for t in reach.succ[x, a][reach.known[x, a]]} - set(c.tolist())
         assert frontier(reach, c, NAV).tolist() == sorted(beyond)
+
+
+def test_the_compiled_heapsort_sorts_as_numpy_does():
+    from seapot.subspace import _sorted
+
+    rng = np.random.default_rng(1)
+    for n in (0, 1, 2, 3, 5, 10, 100, 1000):
+        for _ in range(5):
+            x = rng.permutation(5000)[:n].astype(np.int64)
+            padded = np.concatenate([x, rng.integers(0, 9, 7)])  # only x[:count] is sorted
+            assert np.array_equal(_sorted(padded, n), np.sort(x))

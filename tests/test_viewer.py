@@ -801,7 +801,7 @@ def test_host_0000_gives_this_machines_address_and_the_page_answers_there():
         assert refused.value.code == 403
 
 
-# -- start-up: the page before the agent, numba kernels warmed before the first step ---------------
+# -- start-up: the page before the agent, numba kernels never waited for -------------------------
 
 
 def test_the_page_shows_the_house_while_the_agent_is_still_being_built():
@@ -845,13 +845,13 @@ def _kernels():
     return out
 
 
-def test_after_the_warm_up_the_first_detection_compiles_no_kernel():
-    import web.warmup
+def test_once_the_kernels_are_in_the_first_detection_compiles_none_nor_does_a_switched_method():
+    from web import precompile
 
-    web.warmup._done.discard("seapot")
     with ViewerApp(resolve_scenario("household"), shadows=False, playing=False) as app:
         app.start(port=0)
-        assert "seapot" in app.warmup_report  # warmed now, before the run was built
+        assert app.warmup_report["kernels"] in ("loading", "compiling", "done")
+        assert precompile.shared().done.wait(300)  # compiled by the child, or loaded from the cache
         before = {k: len(d.signatures) for k, d in _kernels().items()}
         _seapot_meets_an_obstacle(app)
         for _ in range(80):
@@ -860,18 +860,10 @@ def test_after_the_warm_up_the_first_detection_compiles_no_kernel():
                 break
         kinds = [e.kind for e in app.events]
         assert "change_detected" in kinds and "subspace_extracted" in kinds and "local_policy_solved" in kinds
+        app.restart(method="dyna-q")
+        app.step(40)
         after = {k: len(d.signatures) for k, d in _kernels().items()}
         assert {k: v for k, v in after.items() if v != before.get(k, 0)} == {}
-
-
-def test_switching_to_a_method_warms_its_kernels_before_its_run_starts():
-    import web.warmup
-
-    web.warmup._done.discard("dyna-q")
-    with ViewerApp(resolve_scenario("household-nav"), shadows=False, playing=False) as app:
-        app.start(port=0)
-        app.restart(method="dyna-q")
-        assert "dyna-q" in web.warmup._done and app.method == "dyna-q"
 
 
 def test_warm_up_runs_each_method_once_per_process():

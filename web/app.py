@@ -26,6 +26,7 @@ from seapot import registry
 from seapot.driver import Driver
 from seapot.events import EventBus
 from voxelhome.world import HEADING_DX, HEADING_DY
+from web import precompile
 from web.camera import Camera
 from web.display import Display
 from web.edits import RAY_LIMIT, Editor  # noqa: F401 (RAY_LIMIT: as before the split)
@@ -68,7 +69,8 @@ class ViewerApp:
         compare: run `compare_with` beside the agent (a ghost on the same edits).
         compare_with: the ghost's method: R-MAX without transfer (the paper's comparison), or
             `no_subspace`, to see what the sub-spaces add (say where an obstacle is removed).
-        warm: warm the numba kernels before the first step (`web.warmup`).
+        warm: never wait for numba: kernels run as Python until a second process has
+            compiled them (`web.precompile`); False: each compiles on its first call.
         save_dir: where "Save as scenario" and "Export run" write (`web.keep`; the page never
             chooses a path).
     """
@@ -142,6 +144,8 @@ class ViewerApp:
             PortInUseError: `port` cannot be had (checked before viser could move to another).
             ConfigError: the run cannot be built (with `wait`), or an origin is not one.
         """
+        if self.warm and self.agent_factory is None:
+            precompile.shared().start()  # compiling (if any) overlaps building the page
         server, self.gate, self.token, port = open_server(host, port, token, origins)
         self.host, self.server = host, server
         try:

@@ -19,7 +19,7 @@ from web.methods import method_title
 from web.readout import RunReadout
 from web.safety import md_escape
 from web.scenarios import ViewerScenario
-from web.warmup import warm_up
+from web import precompile
 
 
 class Restarts:
@@ -89,10 +89,8 @@ class Restarts:
         params = {**app.params, **(params or {})}
         compare = app.compare if compare is None else compare
         # Built before taking the run lock: the page and the current run stay live meanwhile.
-        if app.warm and app.agent_factory is None:  # a method's first run compiles its kernels here
-            spent = warm_up(scenario, [method] + ([app.compare_with] if compare else []), params)
-            if spent:
-                app.warmup_report = spent
+        if app.warm and app.agent_factory is None:  # never wait for numba: Python until compiled
+            app.warmup_report = {"kernels": precompile.shared().start()}
         bus = EventBus()
         env, agent, driver, schedule = scenario.start(method, params, bus, app.agent_factory)
         ghost = Ghost.start(scenario, app.compare_with, params, on_episode=app.record.mark_dirty) if compare else None

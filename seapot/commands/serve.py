@@ -97,6 +97,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from web import precompile
+
+    precompile.shared().start()  # first: numba's compiling (if any) overlaps everything below
     from seapot.exceptions import ConfigError
     from seapot.registry import get_method
     from web.app import ViewerApp

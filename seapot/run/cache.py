@@ -22,7 +22,7 @@ import numpy as np
 from seapot import files
 from seapot.registry import get_method
 from seapot.run.jobs import Job, scenario_from
-from seapot.run.knowledge import build_source_knowledge
+from seapot.run.knowledge import build_source_knowledge, source_parts, world_key
 
 _PACKAGES = ("seapot", "voxelhome")
 _NOT_RUNS = ("experiments", "commands")  # seapot's analysis and command line: they make no run
@@ -88,19 +88,16 @@ def _artifact(kind: str, parts: Any, cache_dir: str | None, build: Callable[[], 
 def source_knowledge(scenario, cache_dir: str | None = None, on_episode: Callable | None = None):
     """The scenario's source knowledge, shared by all its runs (and methods); `on_episode` is
     called per R-MAX source episode if it has to be learned here (a progress bar)."""
+    from seapot.run.shipped import load_shipped
     from seapot.source import SourceKnowledge
 
-    parts = ["source", _world_key(scenario, "source"), scenario.seed]
-    return _artifact("source", parts, cache_dir, lambda: build_source_knowledge(scenario, on_episode=on_episode),
-                     lambda v, path: v.save(path), SourceKnowledge.load)
+    parts = source_parts(scenario)
 
+    def build():  # what the install ships is what would be built (tests/test_shipped_knowledge.py)
+        shipped = load_shipped(parts) if not scenario.source.learn_episodes else None
+        return shipped if shipped is not None else build_source_knowledge(scenario, on_episode=on_episode)
 
-def _world_key(scenario, which: str) -> list[Any]:
-    """What makes a scenario's source or target env: its world's blocks, the task, the options."""
-    world = scenario.source_world if which == "source" else scenario.target_world
-    voxels = hashlib.sha1(np.ascontiguousarray(world.voxels).tobytes()).hexdigest()
-    return [voxels, list(world.voxels.shape), repr(world.landmarks), scenario.task, scenario.start,
-            scenario.env_options, scenario.source.learn_episodes if which == "source" else None]
+    return _artifact("source", parts, cache_dir, build, lambda v, path: v.save(path), SourceKnowledge.load)
 
 
 def _library_worlds(job: Job) -> list[tuple[str, Any]]:
@@ -132,8 +129,8 @@ def policy_library(job: Job, cache_dir: str | None = None):
                                  int(d["horizon"]))
 
     scenario = job.load()
-    parts = ["library", _world_key(scenario, "source"),
-             [[name, _world_key(scenario_from(text), "target")] for name, text in job.library]]
+    parts = ["library", world_key(scenario, "source"),
+             [[name, world_key(scenario_from(text), "target")] for name, text in job.library]]
     return _artifact("library", parts, cache_dir, build, save, load)
 
 
@@ -159,7 +156,7 @@ def target_reference(job: Job, cache_dir: str | None = None) -> dict[str, Any]:
         with np.load(path) as d:
             return {k: d[k] for k in d.files}
 
-    return _artifact("target", ["target", _world_key(scenario, "target")], cache_dir, build, save, load)
+    return _artifact("target", ["target", world_key(scenario, "target")], cache_dir, build, save, load)
 
 
 def score_policy(job: Job, policy: np.ndarray, cache_dir: str | None = None) -> float:

@@ -8,7 +8,8 @@ of a scenario shares one.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Callable
+import hashlib
+from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
 
@@ -34,3 +35,16 @@ def build_source_knowledge(scenario: Scenario, rng: np.random.Generator | None =
         return learn_source(env, make_adapter(env), scenario.source.learn_episodes, rng,
                             metadata=meta, on_episode=on_episode)
     return SourceKnowledge.from_model(env, rng, metadata=meta)
+
+
+def source_parts(scenario) -> list[Any]:
+    """What makes a scenario's source knowledge (its cache key, but for the code version)."""
+    return ["source", world_key(scenario, "source"), scenario.seed]
+
+
+def world_key(scenario, which: str) -> list[Any]:
+    """What makes a scenario's source or target env: its world's blocks, the task, the options."""
+    world = scenario.source_world if which == "source" else scenario.target_world
+    voxels = hashlib.sha1(np.ascontiguousarray(world.voxels).tobytes()).hexdigest()
+    return [voxels, list(world.voxels.shape), repr(world.landmarks), scenario.task, scenario.start,
+            scenario.env_options, scenario.source.learn_episodes if which == "source" else None]
