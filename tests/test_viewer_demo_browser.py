@@ -46,14 +46,6 @@ def test_every_doorway_can_be_clicked_from_the_opening_view(browser, name):  # n
         app.close()
 
 
-@pytest.fixture()
-def app(tmp_path):
-    a = ViewerApp(resolve_scenario("household"), shadows=False, playing=False, save_dir=str(tmp_path / "saves"))
-    a.start(port=0)
-    yield a
-    a.close()
-
-
 FREE = [(6, 6), (8, 2), (5, 8)]  # free floor cells of the household, none a landmark or the start
 
 

@@ -29,14 +29,6 @@ from web.tomlout import dumps
 ROOT = Path(__file__).resolve().parents[1]
 
 
-@pytest.fixture()
-def app(tmp_path):
-    a = ViewerApp(resolve_scenario("household"), shadows=False, playing=False, save_dir=str(tmp_path / "saves"))
-    a.start(port=0)
-    yield a
-    a.close()
-
-
 def test_toml_writer_round_trips_what_a_scenario_holds():
     tables = {"name": "x", "title": 'quote " and \\ and \x7f and é', "n": 3, "eps": 0.25, "on": True,
               "world": {"house": "household"}, "task": {"start": [2, 7, "north"]},

@@ -1,14 +1,12 @@
-"""Warming the numba kernels before the agent needs them, off the page's path.
+"""A throwaway run that touches every kernel a method uses: an obstacle where the agent is about
+to walk, stepped until a local policy is solved.
 
-numba compiles a kernel on its first call (and caches it on disk for the next process). In a
-fresh checkout that first call comes when the agent first meets a change: the change monitor,
-the sub-space extraction, R-MAX's planner and the target model all compile at once, and the
-agent froze for seconds. `warm_up` runs a throwaway copy of the scenario's run on its own env
-first (the same method, parameters and so the same kernels and argument types), drops an
-obstacle where the agent is about to walk, and steps until a local policy is solved. The viewer
-calls it on its stepping thread before building the real run, while the page already shows the
-house, so the first detection the visitor sees is fast. Kernels do not depend on the house, so
-each method warms once per process.
+The viewer used to run it before each method's first run, so that the first detected change did
+not freeze the agent while numba compiled; on a cold cache that kept a visitor looking at a
+still house for 15 s. Now the kernels run as Python until compiled (`web.precompile`), and
+`web.precompile.record` runs this for every method to list which kernels, with which argument
+types, the second process should compile. `warm_up` still compiles a method's kernels in this
+process (once per method).
 """
 
 from __future__ import annotations
