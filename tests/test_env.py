@@ -314,3 +314,43 @@ def test_an_episode_that_ends_in_lava_is_not_a_success():
     reward, steps, success = Driver(env, Forward(), bus=bus, seed=0).run_episode()
     assert (reward, steps, success) == (-100.0, 1, False)
     assert rec.of("episode_end")[0].success is False
+
+
+@pytest.mark.parametrize("env_id", FIXED_IDS)
+def test_step_tables_are_what_step_does_in_every_state(env_id):
+    env = gym.make(env_id, slip=0.0, sensor_noise=0.0).unwrapped
+    env.world.set_block(1, 3, 0, "lava") if env_id.endswith("Taxi-v0") else None  # a hazard too
+    env.reset(seed=0)
+    nxt, reward, ends = env.step_tables()
+    rng = np.random.default_rng(3)
+    states = rng.choice(env.n_states, size=min(env.n_states, 1500), replace=False)
+    for s in states:
+        cell, heading, p, d = (int(v) for v in env.decode(int(s)))
+        if not env.world.is_blocked(*env.world.xy(cell)) and cell != env._goal_cells[d]:
+            for a in range(len(Actions)):
+                env.cell, env.heading, env.p, env.d, env.steps = cell, heading, p, d, 0
+                _, r, term, _, info = env.step(a)
+                assert (info["state"], r, term) == (nxt[s, a], reward[s, a], ends[s, a]), (int(s), a)
+
+
+def test_advance_is_what_steps_leave_behind():
+    env = VoxelHomeEnv(house="household", slip=0.2, sensor_noise=0.1)
+    twin = VoxelHomeEnv(house="household", slip=0.2, sensor_noise=0.1)
+    for e in (env, twin):
+        e.reset(seed=5)
+        e.step(1)  # both draw their first block of slips
+    nxt, _, ends = twin.step_tables()
+    slips, noise = twin.random_ahead()
+    assert slips.size == 4095 and noise.size == 4094
+    s, actions = twin.state, (0, 2, 0, 1, 0, 0, 3, 0, 0, 2)
+    for i, a in enumerate(actions):  # what compiled code does with the tables and the draws
+        act = a if slips[i] >= 0.2 else (1 if slips[i] < 0.1 else 2)
+        assert not ends[s, act]
+        s = nxt[s, act]
+        _, _, term, _, info = env.step(a)
+        assert s == info["state"] and not term
+    twin.advance(s, len(actions), len(actions), len(actions))
+    assert (twin.state, twin.steps, twin._ui, twin._ni) == (env.state, env.steps, env._ui, env._ni)
+    assert twin.world.agent_cell == env.world.agent_cell
+    ours, theirs = twin.step(0), env.step(0)  # and the next step draws the same numbers
+    assert ours[1:4] == theirs[1:4] and ours[4] == theirs[4]

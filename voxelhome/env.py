@@ -203,6 +203,7 @@ class VoxelHomeEnv(gym.Env):
         self._view_rev = -1
         self._views: dict[tuple[int, int, int], np.ndarray] = {}
         self._table: tuple[int, TransitionTable] | None = None
+        self._outcome_cache: tuple[int, tuple] | None = None
         self._uniform = np.empty(0)
         self._normal = np.empty(0)
         self._ui = self._ni = 0
@@ -391,8 +392,41 @@ class VoxelHomeEnv(gym.Env):
         t = self.transition_table()
         return [np.unique(t.next_state[state, a][t.prob[state, a] > 0]) for a in range(len(Actions))]
 
-    def _build_table(self) -> TransitionTable:
-        S, A, K = self.n_states, len(Actions), 3
+    def step_tables(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """What `step` does without its slip, as arrays over all states (current world):
+        next_state[s, a] and reward[s, a] of action a carried out in state s, and ends[s, a],
+        whether it ends the episode. For a learner stepped in compiled code (with
+        `random_ahead` and `advance`); tests/test_env.py checks them against `step`."""
+        self._sync_layout()
+        if self._outcome_cache is not None and self._outcome_cache[0] == self.world.layout_revision:
+            return self._outcome_cache[1]
+        outs = self._outcomes()
+        tables = (np.stack([o[0] for o in outs], axis=1).astype(np.int64),
+                  np.stack([o[1] for o in outs], axis=1).astype(np.float64),
+                  np.stack([o[2] for o in outs], axis=1).astype(np.bool_))
+        self._outcome_cache = (self.world.layout_revision, tables)
+        return tables
+
+    def random_ahead(self) -> tuple[np.ndarray, np.ndarray]:
+        """The slip draws and the sensor-noise draws the coming steps will use, in order (what
+        is left of the blocks drawn so far; `step` draws the next block when one runs out)."""
+        return (np.asarray(self._uniform[self._ui:], dtype=np.float64),
+                np.asarray(self._normal[self._ni:], dtype=np.float64))
+
+    def advance(self, state: int, steps: int, slips_used: int, noise_used: int) -> None:
+        """Take `steps` steps that compiled code made with `step_tables` and `random_ahead`
+        (none of them ending the episode): the agent is in `state` now, and that many draws of
+        each kind are used up, as if `step` had been called `steps` times."""
+        cell, heading, p, _ = (int(v) for v in self.decode(int(state)))
+        self.cell, self.heading, self.p = cell, heading, p
+        self.steps += int(steps)
+        self._ui += int(slips_used)
+        self._ni += int(noise_used)
+        self.world.agent_cell = self.world.xy(self.cell)
+
+    def _outcomes(self) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """Per action: (next state, reward, ends the episode) of it carried out in each state."""
+        S = self.n_states
         s = np.arange(S)
         cell, h, p, d = self.decode(s)
         fwd = np.asarray(self._fwd, dtype=np.int64).reshape(-1, 4)
@@ -429,7 +463,15 @@ class VoxelHomeEnv(gym.Env):
                 r = np.where(ok, SUCCESS_REWARD, INVALID_REWARD)
             return self.encode(c2, h2, p2, d), r, done
 
-        outs = [outcome(a) for a in range(A)]
+        return [outcome(a) for a in range(len(Actions))]
+
+    def _build_table(self) -> TransitionTable:
+        S, A, K = self.n_states, len(Actions), 3
+        s = np.arange(S)
+        cell, h, p, d = self.decode(s)
+        goal_cells = np.asarray(self._goal_cells, dtype=np.int64)
+        hazard = np.asarray(self._hazard, dtype=bool)
+        outs = self._outcomes()
         nxt = np.zeros((S, A, K), np.int64)
         prob = np.zeros((S, A, K))
         rew = np.zeros((S, A, K))
