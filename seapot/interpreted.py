@@ -21,7 +21,7 @@ from typing import Callable, Iterable
 KERNEL_MODULES = (
     "seapot.changepoint._kernels", "seapot.changepoint.offline", "seapot.planning", "seapot.model",
     "seapot.subspace", "seapot.target_model", "seapot.explorers", "seapot.rmax", "seapot.policy_evaluation",
-    "seapot.baselines.dyna_q",
+    "seapot.baselines.dyna_q", "seapot.rmax_loop",
 )
 _SCANNED = ("seapot", "voxelhome", "web")  # modules whose references to kernels are swapped
 _lock = threading.Lock()
@@ -77,8 +77,35 @@ def _swap(names: Iterable[str] | None, to_python: bool) -> int:
 
 
 def interpret(names: Iterable[str] | None = None) -> int:
-    """Run the named kernels (all without `names`) as Python from now on."""
+    """Run the named kernels (all without `names`) as Python from now on.
+
+    Should numba have to compile a kernel meanwhile (one the cache does not hold, say with
+    argument types nobody listed), every kernel is restored first: numba types a kernel's
+    callees by what its module names them, and a Python function there is no type."""
+    _watch_compiles()
     return _swap(names, to_python=True)
+
+
+_watching = False
+
+
+def _watch_compiles() -> None:
+    """Listen for numba starting a compile (once per process): then restore every kernel."""
+    global _watching
+    from numba.core import event
+
+    class RestoreOnCompile(event.Listener):
+        def on_start(self, e) -> None:
+            if interpreted():
+                _swap(None, to_python=False)
+
+        def on_end(self, e) -> None:
+            pass
+
+    with _lock:
+        if not _watching:
+            event.register("numba:compile", RestoreOnCompile())
+            _watching = True
 
 
 def restore(names: Iterable[str] | None = None) -> int:

@@ -128,13 +128,17 @@ class TabularModel:
         self.count = np.pad(self.count, pad)
         self.reward_sum = np.pad(self.reward_sum, pad)
 
+    def grow_edges(self) -> None:
+        """Double the room for predecessor edges (what adding one to a full list does first)."""
+        grow = self.pred_next.shape[0]
+        self.pred_next = np.concatenate([self.pred_next, np.full(grow, -1, np.int64)])
+        self.pred_pair = np.concatenate([self.pred_pair, np.zeros(grow, np.int64)])
+        self.pred_slot = np.concatenate([self.pred_slot, np.zeros(grow, np.int32)])
+
     def _add_edge(self, s2: int, pair: int, k: int) -> None:
         e = self.n_edges
         if e == self.pred_next.shape[0]:
-            grow = e
-            self.pred_next = np.concatenate([self.pred_next, np.full(grow, -1, np.int64)])
-            self.pred_pair = np.concatenate([self.pred_pair, np.zeros(grow, np.int64)])
-            self.pred_slot = np.concatenate([self.pred_slot, np.zeros(grow, np.int32)])
+            self.grow_edges()
         self.pred_pair[e] = pair
         self.pred_slot[e] = k
         self.pred_next[e] = self.pred_head[s2]

@@ -147,3 +147,27 @@ def test_the_child_compiles_what_a_detection_runs_first():
     names = [name for name, _ in ordered(read_entries())]
     assert names[0] == "seapot.planning._ps_run" == PRIORITY[0]
     assert sorted(names) == sorted(name for name, _ in read_entries())  # reordered, nothing lost
+
+
+def test_every_module_with_kernels_is_listed():
+    found = set()
+    for path in (ROOT / "seapot").rglob("*.py"):
+        text = path.read_text(encoding="utf-8")
+        if any(line.lstrip().startswith(("@numba.njit", "@njit")) for line in text.splitlines()):
+            found.add(".".join(path.relative_to(ROOT).with_suffix("").parts))
+    assert found == set(interpreted.KERNEL_MODULES)
+
+
+def test_a_kernel_numba_must_compile_meanwhile_finds_its_callees_compiled(tmp_path):
+    out = _child("""
+        import numpy as np
+        from seapot import interpreted
+        import seapot.target_model as tm
+        interpreted.interpret()
+        interpreted.restore(["seapot.target_model._greedy"])  # its callee q_state is still Python
+        S = 3
+        print("GOT", tm._greedy(np.zeros((S, 2, 1), np.int64), np.zeros((S, 2, 1)), np.zeros((S, 2)),
+                                np.zeros(S), 0, 0.9, 1, 0.0))  # argument types nobody compiled: numba compiles
+        print("LEFT", interpreted.interpreted())
+    """, tmp_path / "numba")
+    assert "GOT (1, 1)" in out and "LEFT set()" in out

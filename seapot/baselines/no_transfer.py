@@ -20,6 +20,7 @@ class NoTransfer:
 
     name = "rmax"
     mode = "learn"
+    compiled_learning = True  # its episodes may be stepped in compiled code (seapot.run.compiled)
 
     def __init__(self, n_states: int, n_actions: int, config: RMaxConfig, rng: np.random.Generator,
                  action_mask: np.ndarray | None = None) -> None:

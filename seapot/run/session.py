@@ -34,6 +34,7 @@ import numpy as np
 from seapot.driver import Driver
 from seapot.events import Event, EventBus
 from seapot.run.cache import source_knowledge
+from seapot.run import compiled as compiled_steps
 from voxelhome.blocks import BLOCKS_MOVEMENT, block_id
 from voxelhome.errors import WorldEditError
 
@@ -224,6 +225,7 @@ class RunSession:
                                    source=source, stream=stream)
         self.driver = Driver(self.env, self.agent, bus=self.bus, seed=seeds(scenario, run, stream)[0])
         self.schedule = EventSchedule(scenario.events, self.bus)
+        self.compiled = True  # False: every step in Python (the reference the compiled steps match)
 
     def step(self):
         """Apply the events now due, then one driver step (a `seapot.driver.StepResult`)."""
@@ -231,7 +233,12 @@ class RunSession:
         return self.driver.step()
 
     def run_episode(self) -> tuple[float, int, bool]:
-        """One whole episode; returns (total reward, steps, reached the goal)."""
+        """One whole episode; returns (total reward, steps, reached the goal).
+
+        R-MAX learning from nothing takes the steps it can in compiled code (`compiled`: the
+        same episodes, events and agent, `seapot.run.compiled`)."""
+        if self.compiled and compiled_steps.applies(self):
+            return compiled_steps.run_episode(self)
         while True:
             result = self.step()
             if self.driver.done:

@@ -1,0 +1,89 @@
+"""R-MAX from nothing stepped in compiled code (seapot.rmax_loop, seapot.run.compiled) is the
+Python loop, bit for bit: the same episodes, the same events in the same order, the same agent,
+model, sweeping queue and generators at the end."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from seapot.events import EventBus
+from seapot.run import compiled
+from seapot.run.session import start_run
+from seapot.scenario import load_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _run(path: str, use_compiled: bool, episodes: int, method: str = "rmax"):
+    bus = EventBus()
+    events = []
+    bus.subscribe(events.append)
+    session = start_run(load_scenario(ROOT / path), method, None, run=1, bus=bus)
+    session.compiled = use_compiled
+    results = [session.run_episode() for _ in range(episodes)]
+    learner, env = session.agent.learner, session.env.unwrapped
+    model, sweeper = learner.model, learner.sweeper
+    state = {
+        "value": learner.value, "known": learner.known, "cont": learner.arrays.cont, "rsa": learner.arrays.rsa,
+        "succ": model.succ, "count": model.count, "reward_sum": model.reward_sum, "total": model.total,
+        "head": model.pred_head, "edges": model.pred_next[:model.n_edges], "pairs": model.pred_pair[:model.n_edges],
+        "slots": model.pred_slot[:model.n_edges], "propagated": sweeper.propagated,
+        "heap": sweeper.heap[:sweeper.size], "key": sweeper.key[:sweeper.size], "pos": sweeper.pos,
+        "counters": np.array([sweeper.size, sweeper.backups, learner.last_backups, env.state, env.steps, env._ui,
+                              env._ni]),
+    }
+    rngs = (repr(session.agent.rng.bit_generator.state), repr(env.np_random.bit_generator.state))
+    return results, events, state, rngs, session
+
+
+@pytest.mark.parametrize("path, episodes", [
+    ("scenarios/houses/household.toml", 4),  # pick and place, episodes cut at the step limit
+    ("scenarios/houses/minecraft.toml", 3),  # navigation, episodes reach the goal
+    ("scenarios/14_malmo_cliff_walking.toml", 6),  # a mission's ends and lava
+])
+def test_compiled_steps_make_the_python_loops_episodes(path, episodes, monkeypatch):
+    stops = []
+    real = compiled.learn_steps
+
+    def spy(*args):
+        out = real(*args)
+        stops.append(int(out[0]))
+        return out
+
+    monkeypatch.setattr(compiled, "learn_steps", spy)
+    ours = _run(path, True, episodes)
+    assert compiled.applies(ours[4]) and sum(1 for _ in stops) > 0
+    theirs = _run(path, False, episodes)
+    assert ours[0] == theirs[0]
+    assert len(ours[1]) == len(theirs[1]) and ours[1] == theirs[1]
+    for name, value in theirs[2].items():
+        assert np.array_equal(ours[2][name], value), name
+    assert ours[3] == theirs[3]
+    if "household" in path:
+        assert compiled.STOP_WIDEN in stops  # a pair met a new outcome inside the compiled loop
+
+
+def test_most_steps_are_compiled_and_the_edge_list_grows_as_before(monkeypatch):
+    taken = []
+    real = compiled.learn_steps
+
+    def spy(*args):
+        out = real(*args)
+        taken.append(int(out[1]))
+        return out
+
+    monkeypatch.setattr(compiled, "learn_steps", spy)
+    results, _, state, _, session = _run("scenarios/houses/household.toml", True, 3)
+    steps = sum(r[1] for r in results)
+    assert sum(taken) > 0.9 * steps
+    assert session.agent.learner.model.pred_next.shape[0] > 1024  # grown (by grow_edges, ahead of the loop)
+
+
+def test_a_run_with_scripted_edits_or_another_method_steps_in_python():
+    session = start_run(load_scenario(ROOT / "scenarios/07_obstacle_dropped_mid_episode.toml"), "rmax", None, run=0)
+    assert not compiled.applies(session)  # its edit is still to come
+    session = start_run(load_scenario(ROOT / "scenarios/houses/household.toml"), "seapot", None, run=0)
+    assert not compiled.applies(session)
