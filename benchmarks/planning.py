@@ -19,6 +19,11 @@ actions make other episodes, which the env steps at another rate (measured here:
 steps R-MAX's episodes about 10% faster than random ones, the Minecraft-like house about 10%
 slower).
 
+The session rates do the same for R-MAX learning a scenario's target the way the experiments
+run it (a RunSession, its driver and events), with every step in Python and with the steps
+compiled code can take exactly so taken there (seapot.run.compiled), each against the env
+alone replaying its resets and actions.
+
 Run: python benchmarks/planning.py [--steps N] [--replan-steps N] [--repeats R]
      [--rate-repeats R] [--only solve|replan|rates]
 """
@@ -252,6 +257,58 @@ def episodes_rate(env_id: str, steps: int, seed: int, repeats: int) -> None:
           f"({steps:,} steps a run, last run {episodes} episodes, {known:,} pairs known)")
 
 
+def session_learning(path: str, steps: int, compiled: bool) -> tuple[float, list]:
+    """Steps per second of R-MAX learning a scenario's target as the experiments run it (a
+    RunSession: driver, events, the no-transfer agent), with or without compiled steps; and the
+    env calls it made (resets with their seeds, actions), from its events."""
+    from seapot.events import EventBus
+    from seapot.run.session import start_run
+    from seapot.scenario import load_scenario
+
+    bus = EventBus()
+    calls: list = []
+    bus.subscribe(lambda e: calls.append(("step", e.action)) if e.kind == "step" else
+                  calls.append(("reset", None)) if e.kind == "episode_end" else None)
+    session = start_run(load_scenario(path), "rmax", None, run=0, bus=bus)
+    session.compiled = compiled
+    first_seed = session.driver.seed
+    done = 0
+    t0 = time.perf_counter()
+    while done < steps:
+        done += session.run_episode()[1]
+    rate = done / (time.perf_counter() - t0)
+    return rate, [("reset", first_seed)] + calls[:-1] if calls and calls[-1][0] == "reset" else calls
+
+
+def session_rates(path: str, steps: int, repeats: int) -> None:
+    """R-MAX learning in a RunSession, Python steps and compiled steps, beside the env alone
+    replaying the same resets and actions; the medians of per-repeat ratios."""
+    from seapot.scenario import load_scenario
+
+    rows = {False: [], True: []}
+    for _ in range(repeats):
+        for compiled in (False, True):
+            rate, calls = session_learning(path, steps, compiled)
+            env = load_scenario(path).make_env()
+            n = sum(1 for kind, _ in calls if kind == "step")
+            t0 = time.perf_counter()
+            for kind, arg in calls:
+                if kind == "step":
+                    env.step(arg)
+                else:
+                    env.reset(seed=arg)
+            rows[compiled].append((rate, n / (time.perf_counter() - t0)))
+    for compiled in (False, True):
+        ratios = [r / e for r, e in rows[compiled]]
+        print(f"{path:34s} {'compiled steps' if compiled else 'Python steps  '}: "
+              f"{np.median([r for r, _ in rows[compiled]]):9,.0f} steps/s, env alone "
+              f"{np.median([e for _, e in rows[compiled]]):9,.0f} steps/s -> ratio {np.median(ratios):.3f} "
+              f"(median of {repeats}; range {min(ratios):.3f}-{max(ratios):.3f})")
+    py = np.median([r for r, _ in rows[False]])
+    co = np.median([r for r, _ in rows[True]])
+    print(f"{'':34s} compiled / Python steps: {co / py:.2f}x")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--env", default="voxelhome/Minecraft-v0", help="the house to plan in")
@@ -278,6 +335,10 @@ def main() -> None:
         print("\n== whole R-MAX episodes: learning against the env alone, in the same run")
         for env_id in ("voxelhome/Household-v0", args.env):
             episodes_rate(env_id, args.steps, args.seed, args.rate_repeats)
+        print("\n== R-MAX learning a scenario's target as the experiments run it (seapot.run.compiled)")
+        for path in ("scenarios/houses/household.toml", "scenarios/houses/minecraft.toml"):
+            session_learning(path, 2000, True)  # its kernels, outside the timings
+            session_rates(path, args.steps, args.rate_repeats)
 
 
 if __name__ == "__main__":

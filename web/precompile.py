@@ -100,58 +100,69 @@ class Precompiler:
         self._lock = threading.Lock()
 
     def start(self) -> str:
-        """Begin (once); returns the mode."""
+        """Begin (once); returns the mode. Never raises: whatever goes wrong, the kernels run
+        compiled (compiling where they are first called, as without it)."""
         with self._lock:
             if self.mode != "idle":
                 return self.mode
             self.started_at = time.perf_counter()
-            if not self.entries:
-                self.mode = "done"
-                self.done.set()
-                return self.mode
-            # The child first (it needs a second to start), then the question it answers anyway.
             try:
-                self.child = subprocess.Popen([sys.executable, "-m", "web.precompile", "--compile"],
-                                              stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                              stderr=subprocess.DEVNULL, text=True, env=_child_env())
-                self.child.stdin.write("".join(f"{name}\t{text}\n" for name, text in self.entries))
-                self.child.stdin.close()
-            except OSError:
-                self.child = None
-            name, text = self.entries[-1]
-            if interpreted.is_cached(name, text):  # the last one the child compiles: all are there
-                self.mode = "loading"
-                self.close()
-                threading.Thread(target=self._load_all, name="kernel-load", daemon=True).start()
-                return "loading"
-            self.mode = "compiling"
-            interpreted.interpret()
-            threading.Thread(target=self._follow, name="kernel-compile", daemon=True).start()
-            return "compiling"
+                return self._start()
+            except BaseException:
+                self._finish()
+                raise
+
+    def _start(self) -> str:
+        if not self.entries:
+            self._finish()
+            return self.mode
+        # The child first (it needs a second to start), then the question it answers anyway.
+        try:
+            self.child = subprocess.Popen([sys.executable, "-m", "web.precompile", "--compile"],
+                                          stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                          stderr=subprocess.DEVNULL, text=True, env=_child_env())
+            self.child.stdin.write("".join(f"{name}\t{text}\n" for name, text in self.entries))
+            self.child.stdin.close()
+        except OSError:
+            self.child = None
+        name, text = self.entries[-1]
+        if interpreted.is_cached(name, text):  # the last one the child compiles: all are there
+            self.mode = "loading"
+            threading.Thread(target=self._load_all, name="kernel-load", daemon=True).start()
+            return "loading"
+        self.mode = "compiling"
+        interpreted.interpret()
+        threading.Thread(target=self._follow, name="kernel-compile", daemon=True).start()
+        return "compiling"
 
     def _load_all(self) -> None:
-        interpreted.compile_entries(self.entries, lambda name, ok: None)
-        self._finish()
+        try:
+            self._stop_child()  # not needed: everything is in the cache
+            interpreted.compile_entries(self.entries, lambda name, ok: None)
+        finally:
+            self._finish()
 
     def _follow(self) -> None:
         """Load and restore each kernel the child reports; at its end, restore the rest."""
-        table = dict(self.entries)
-        by_name: dict[str, list[str]] = {}
-        for name, text in self.entries:
-            by_name.setdefault(name, []).append(text)
-        left = {name: len(texts) for name, texts in by_name.items()}
-        child = self.child
-        if child is not None and child.stdout is not None:
-            for line in child.stdout:
-                word, _, name = line.strip().partition(" ")
-                if word != "compiled" or name not in table:
-                    continue
-                left[name] -= 1
-                if left[name] == 0:  # every signature of it is in the cache: load, then use it
-                    interpreted.compile_entries([(name, t) for t in by_name[name]], lambda n, ok: None)
-                    interpreted.restore([name])
-            child.wait()
-        self._finish()
+        try:
+            table = dict(self.entries)
+            by_name: dict[str, list[str]] = {}
+            for name, text in self.entries:
+                by_name.setdefault(name, []).append(text)
+            left = {name: len(texts) for name, texts in by_name.items()}
+            child = self.child
+            if child is not None and child.stdout is not None:
+                for line in child.stdout:
+                    word, _, name = line.strip().partition(" ")
+                    if word != "compiled" or name not in table:
+                        continue
+                    left[name] -= 1
+                    if left[name] == 0:  # every signature of it is in the cache: load, then use it
+                        interpreted.compile_entries([(name, t) for t in by_name[name]], lambda n, ok: None)
+                        interpreted.restore([name])
+                child.wait()
+        finally:
+            self._finish()
 
     def _finish(self) -> None:
         interpreted.restore()  # what the list missed compiles where it is called, as before
@@ -161,6 +172,11 @@ class Precompiler:
 
     def close(self) -> None:
         """Stop the child (its finished kernels stay in the cache) and run compiled again."""
+        self._stop_child()
+        if self.mode == "compiling":
+            self.done.wait(10)
+
+    def _stop_child(self) -> None:
         child = self.child
         if child is not None and child.poll() is None:
             child.terminate()
@@ -168,9 +184,6 @@ class Precompiler:
                 child.wait(timeout=5)
             except subprocess.TimeoutExpired:
                 child.kill()
-        if self.mode == "compiling":
-            self.done.wait(10)
-        self.child = None
 
 
 def _child_env() -> dict:
