@@ -300,13 +300,13 @@ def session_rates(path: str, steps: int, repeats: int) -> None:
             rows[compiled].append((rate, n / (time.perf_counter() - t0)))
     for compiled in (False, True):
         ratios = [r / e for r, e in rows[compiled]]
-        print(f"{path:34s} {'compiled steps' if compiled else 'Python steps  '}: "
+        print(f"{path:52s} {'compiled steps' if compiled else 'Python steps  '}: "
               f"{np.median([r for r, _ in rows[compiled]]):9,.0f} steps/s, env alone "
               f"{np.median([e for _, e in rows[compiled]]):9,.0f} steps/s -> ratio {np.median(ratios):.3f} "
               f"(median of {repeats}; range {min(ratios):.3f}-{max(ratios):.3f})")
     py = np.median([r for r, _ in rows[False]])
     co = np.median([r for r, _ in rows[True]])
-    print(f"{'':34s} compiled / Python steps: {co / py:.2f}x")
+    print(f"{'':52s} compiled / Python steps: {co / py:.2f}x")
 
 
 def main() -> None:
@@ -336,7 +336,8 @@ def main() -> None:
         for env_id in ("voxelhome/Household-v0", args.env):
             episodes_rate(env_id, args.steps, args.seed, args.rate_repeats)
         print("\n== R-MAX learning a scenario's target as the experiments run it (seapot.run.compiled)")
-        for path in ("scenarios/houses/household.toml", "scenarios/houses/minecraft.toml"):
+        for path in ("benchmarks/scenarios/household_pick_and_place.toml",
+                     "benchmarks/scenarios/minecraft_pick_and_place.toml"):
             session_learning(path, 2000, True)  # its kernels, outside the timings
             session_rates(path, args.steps, args.rate_repeats)
 
