@@ -223,10 +223,10 @@ def learning_rate(env_id: str, steps: int, seed: int) -> tuple[float, int, int, 
     return done_steps / (time.perf_counter() - t0), episodes, agent.n_known, env.calls
 
 
-def env_rate(env_id: str, calls: list) -> float:
-    """Steps per second of the env alone, replaying a learning run's resets (with their
-    seeds) and actions: the same env work the learning loop did, without the agent."""
-    env = gym.make(env_id)
+def env_rate(env_id, calls: list) -> float:
+    """Steps per second of the env alone (an id, or an env), replaying a learning run's resets
+    (with their seeds) and actions: the same env work the learning loop did, without the agent."""
+    env = gym.make(env_id) if isinstance(env_id, str) else env_id
     steps = sum(1 for kind, _ in calls if kind == "step")
     t0 = time.perf_counter()
     for kind, arg in calls:
@@ -289,15 +289,7 @@ def session_rates(path: str, steps: int, repeats: int) -> None:
     for _ in range(repeats):
         for compiled in (False, True):
             rate, calls = session_learning(path, steps, compiled)
-            env = load_scenario(path).make_env()
-            n = sum(1 for kind, _ in calls if kind == "step")
-            t0 = time.perf_counter()
-            for kind, arg in calls:
-                if kind == "step":
-                    env.step(arg)
-                else:
-                    env.reset(seed=arg)
-            rows[compiled].append((rate, n / (time.perf_counter() - t0)))
+            rows[compiled].append((rate, env_rate(load_scenario(path).make_env(), calls)))
     for compiled in (False, True):
         ratios = [r / e for r, e in rows[compiled]]
         print(f"{path:52s} {'compiled steps' if compiled else 'Python steps  '}: "

@@ -39,23 +39,30 @@ def _run(path: str, use_compiled: bool, episodes: int, method: str = "rmax"):
     return results, events, state, rngs, session
 
 
+class _Outs(list):
+    """Item `index` of what each call of `learn_steps` returns (its stop reason, its steps)."""
+
+    def __init__(self, monkeypatch, index: int) -> None:
+        super().__init__()
+        real = compiled.learn_steps
+
+        def spy(*args):
+            out = real(*args)
+            self.append(int(out[index]))
+            return out
+
+        monkeypatch.setattr(compiled, "learn_steps", spy)
+
+
 @pytest.mark.parametrize("path, episodes", [
     ("scenarios/houses/household.toml", 4),  # pick and place, episodes cut at the step limit
     ("scenarios/houses/minecraft.toml", 3),  # navigation, episodes reach the goal
     ("scenarios/14_malmo_cliff_walking.toml", 6),  # a mission's ends and lava
 ])
 def test_compiled_steps_make_the_python_loops_episodes(path, episodes, monkeypatch):
-    stops = []
-    real = compiled.learn_steps
-
-    def spy(*args):
-        out = real(*args)
-        stops.append(int(out[0]))
-        return out
-
-    monkeypatch.setattr(compiled, "learn_steps", spy)
+    stops = _Outs(monkeypatch, 0)
     ours = _run(path, True, episodes)
-    assert compiled.applies(ours[4]) and sum(1 for _ in stops) > 0
+    assert compiled.applies(ours[4]) and len(stops) > 0
     theirs = _run(path, False, episodes)
     assert ours[0] == theirs[0]
     assert len(ours[1]) == len(theirs[1]) and ours[1] == theirs[1]
@@ -67,15 +74,7 @@ def test_compiled_steps_make_the_python_loops_episodes(path, episodes, monkeypat
 
 
 def test_most_steps_are_compiled_and_the_edge_list_grows_as_before(monkeypatch):
-    taken = []
-    real = compiled.learn_steps
-
-    def spy(*args):
-        out = real(*args)
-        taken.append(int(out[1]))
-        return out
-
-    monkeypatch.setattr(compiled, "learn_steps", spy)
+    taken = _Outs(monkeypatch, 1)
     results, _, state, _, session = _run("scenarios/houses/household.toml", True, 3)
     steps = sum(r[1] for r in results)
     assert sum(taken) > 0.9 * steps
