@@ -73,6 +73,14 @@ class _Edges:
         self.nxt[e], self.head[target] = self.head[target], e
         self.n = e + 1
 
+    def reserve(self, extra: int) -> None:
+        """Room for `extra` more edges (grown as `add` grows it: doubling)."""
+        while self.n + extra > self.nxt.size:
+            e = self.nxt.size
+            self.nxt = np.concatenate([self.nxt, np.full(e, -1, np.int64)])
+            self.pair = np.concatenate([self.pair, np.zeros(e, np.int64)])
+            self.slot = np.concatenate([self.slot, np.zeros(e, np.int32)])
+
     def into(self, target: int):
         """The (pair, slot) edges into `target`."""
         e = self.head[target]
@@ -160,8 +168,7 @@ class TargetModel:
         states, nexts = self.experience.record(s, a, r, s2, done)
         self.arrived[nexts] = True
         if verdict in (Verdict.NEW_SUCCESSOR, Verdict.NEW_GROUND) or self.patched[s, a] or not self.visited[s]:
-            for x in states.tolist():
-                self._patch(x, a)
+            self._patch_all(states, a)
         elif verdict == Verdict.NEW_ARRIVAL:
             delta = r - float(self.src_reward[s, a, k])
             for t in nexts.tolist():
@@ -175,6 +182,33 @@ class TargetModel:
         v, k = _verdict(self.src_succ, self.src_prob, self.src_done, self.src_reward, self.arrive_done,
                         self.arrive_delta, self.visited, s, a, float(r), s2, bool(done))
         return _VERDICTS[v], k
+
+    def _patch_all(self, states: np.ndarray, a: int) -> None:
+        """`_patch` each of `states` (in order) for action a, in one compiled call: an
+        observation patches its pair in every task slice it stands for (20 in the household),
+        and 20 calls of small numpy operations were most of the paper's SEAPoT's time."""
+        seen = self.experience.seen
+        states = np.asarray(states, dtype=np.int64)
+        ns = seen.n_slots[states, a]
+        if ns.size == 0:
+            return
+        if int(ns.max()) >= 8:  # numpy sums 8 or more terms pairwise: leave those rows to numpy
+            for x in states.tolist():
+                self._patch(x, a)
+            return
+        width = self.arrays.succ.shape[2]
+        for n in ns.tolist():  # the widenings `_patch` would make, one after another
+            if n > width:
+                width = n + 2
+        if width != self.arrays.succ.shape[2]:
+            self._widen(width - 2)
+        self.edges.reserve(int(np.maximum(ns - self._patched_slots[states, a], 0).sum()))
+        arr, edges, sw = self.arrays, self.edges, self.sweeper
+        edges.n, sw.size = _patch_rows(
+            states, a, seen.n_slots, seen.total, seen.count, seen.succ, seen.done, seen.reward_sum, self.visited,
+            self.m_new, self.new_ground_value, arr.succ, arr.cont, arr.rsa, self.prob, self._patched_slots,
+            self.patched, self.n_actions, edges.head, edges.nxt, edges.pair, edges.slot, edges.n,
+            sw.heap, sw.pos, sw.key, sw.size)
 
     def _patch(self, x: int, a: int) -> None:
         """Make (x, a)'s row what the target showed of it."""
@@ -372,6 +406,48 @@ def _slot_of(succ, prob, s, a, s2):
         if succ[s, a, k] == s2 and prob[s, a, k] > 0:
             return k
     return -1
+
+
+@numba.njit(cache=True)
+def _patch_rows(states, a, n_slots, total, count, seen_succ, seen_done, reward_sum, visited, m_new,
+                new_ground_value, succ, cont, rsa, prob, patched_slots, patched, n_actions,
+                e_head, e_nxt, e_pair, e_slot, e_n, heap, pos, key, size):
+    """`TargetModel._patch` for each of `states` (fewer than 8 slots each, so the reward sum
+    adds in numpy's order); returns (edges used, heap size)."""
+    width = succ.shape[2]
+    for i in range(states.shape[0]):
+        x = states[i]
+        n = n_slots[x, a]
+        tot = total[x, a]
+        for k in range(n):
+            p = count[x, a, k] / tot
+            succ[x, a, k] = seen_succ[x, a, k]
+            cont[x, a, k] = 0.0 if seen_done[x, a, k] else p
+            prob[x, a, k] = p
+        for k in range(n, width):
+            succ[x, a, k] = 0
+            cont[x, a, k] = 0.0
+            prob[x, a, k] = 0.0
+        acc = 0.0
+        for k in range(n):
+            acc += reward_sum[x, a, k]
+        rsa[x, a] = acc / tot
+        if not visited[x] and tot < m_new:  # new ground, not yet known: optimistic
+            rsa[x, a] = new_ground_value
+            for k in range(width):
+                cont[x, a, k] = 0.0
+        pair = x * n_actions + a
+        for k in range(patched_slots[x, a], n):  # slots only ever grow at the end
+            t = seen_succ[x, a, k]
+            e_pair[e_n] = pair
+            e_slot[e_n] = k
+            e_nxt[e_n] = e_head[t]
+            e_head[t] = e_n
+            e_n += 1
+        patched_slots[x, a] = n
+        patched[x, a] = True
+        size = planning._heap_push(heap, pos, key, size, x, np.inf)
+    return e_n, size
 
 
 @numba.njit(cache=True)
