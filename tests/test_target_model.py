@@ -183,3 +183,33 @@ def test_an_obstacle_added_then_removed_is_walked_through_again_once_seen():
     env.unwrapped.world.remove(4, 6)
     reopened = [driver.run_episode()[0] for _ in range(8)]
     assert np.mean(reopened[-4:]) > np.mean(blocked[-3:]) + 8, (blocked, reopened)
+
+
+def test_patching_every_slice_at_once_is_patching_them_one_by_one(monkeypatch):
+    from pathlib import Path
+
+    from seapot.run.session import start_run
+    from seapot.scenario import load_scenario
+    from seapot.target_model import TargetModel
+
+    path = Path(__file__).resolve().parents[1] / "scenarios/05_pick_and_place_moved_table.toml"
+
+    def run():
+        session = start_run(load_scenario(path), "seapot", None, run=0)
+        for _ in range(2):
+            session.run_episode()
+        m = session.agent.model
+        return [m.arrays.succ, m.arrays.cont, m.arrays.rsa, m.prob, m.value, m.patched, m._patched_slots,
+                m.edges.head, m.edges.nxt[:m.edges.n], m.edges.pair[:m.edges.n], m.edges.slot[:m.edges.n],
+                m.sweeper.propagated, np.array([m.edges.n, m.sweeper.size, m.sweeper.backups])]
+
+    calls = []
+    real = TargetModel._patch_all
+    monkeypatch.setattr(TargetModel, "_patch_all", lambda self, states, a: (calls.append(len(states)),
+                                                                           real(self, states, a)))
+    batched = run()
+    assert calls and max(calls) > 1  # an observation patched several slices at once
+    monkeypatch.setattr(TargetModel, "_patch_all", lambda self, states, a: [self._patch(int(x), a) for x in states])
+    one_by_one = run()
+    for ours, theirs in zip(batched, one_by_one):
+        assert ours.shape == theirs.shape and np.array_equal(ours, theirs)
