@@ -266,18 +266,23 @@ def session_learning(path: str, steps: int, compiled: bool) -> tuple[float, list
     from seapot.scenario import load_scenario
 
     bus = EventBus()
-    calls: list = []
-    bus.subscribe(lambda e: calls.append(("step", e.action)) if e.kind == "step" else
-                  calls.append(("reset", None)) if e.kind == "episode_end" else None)
     session = start_run(load_scenario(path), "rmax", None, run=0, bus=bus)
     session.compiled = compiled
-    first_seed = session.driver.seed
+    calls: list = [("reset", session.driver.seed)]  # later resets continue the env's generator
+
+    def record(e) -> None:
+        if e.kind == "step":
+            calls.append(("step", e.action))
+        elif e.kind == "episode_end":
+            calls.append(("reset", None))
+
+    bus.subscribe(record)
     done = 0
     t0 = time.perf_counter()
     while done < steps:
         done += session.run_episode()[1]
     rate = done / (time.perf_counter() - t0)
-    return rate, [("reset", first_seed)] + calls[:-1] if calls and calls[-1][0] == "reset" else calls
+    return rate, calls[:-1]  # the run ended with an episode: no reset after it
 
 
 def session_rates(path: str, steps: int, repeats: int) -> None:

@@ -79,7 +79,6 @@ def test_every_reference_to_a_kernel_is_swapped_and_swapped_back():
 def test_signatures_read_back_and_nothing_else_is_evaluated():
     import numpy as np
 
-    sig = interpreted.kernels()["seapot.planning.q_state"].signatures
     from seapot.planning import q_state
 
     q_state(np.zeros((2, 1, 1), np.int32), np.zeros((2, 1, 1)), np.zeros((2, 1)), np.zeros(2), 0, 0.9)

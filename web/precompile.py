@@ -145,7 +145,6 @@ class Precompiler:
     def _follow(self) -> None:
         """Load and restore each kernel the child reports; at its end, restore the rest."""
         try:
-            table = dict(self.entries)
             by_name: dict[str, list[str]] = {}
             for name, text in self.entries:
                 by_name.setdefault(name, []).append(text)
@@ -154,7 +153,7 @@ class Precompiler:
             if child is not None and child.stdout is not None:
                 for line in child.stdout:
                     word, _, name = line.strip().partition(" ")
-                    if word != "compiled" or name not in table:
+                    if word != "compiled" or name not in by_name:
                         continue
                     left[name] -= 1
                     if left[name] == 0:  # every signature of it is in the cache: load, then use it

@@ -48,7 +48,7 @@ def _compiled_steps(session) -> None:
     if t_left <= 0:
         return
     nxt, reward, ends = env.step_tables()
-    may_end = _may_end(env, ends)
+    may_end = ends.any(axis=1)  # states from which some action may end the episode
     slips, noise = env.random_ahead()
     if model.n_edges >= model.pred_next.shape[0]:
         model.grow_edges()  # only room: the edges and the order of their use are unchanged
@@ -85,18 +85,3 @@ def _account(driver, s: int, a: int, r: float, s2: int) -> None:
         driver.bus.emit(StepTaken(driver.episode, driver.t, s, a, s2, r, driver.agent.mode))
     driver.t += 1
     driver.state = s2
-
-
-_may_end_cache: dict[int, tuple[object, np.ndarray]] = {}
-
-
-def _may_end(env, ends: np.ndarray) -> np.ndarray:
-    """States from which some action may end the episode (for the tables `ends` of `env`)."""
-    key = id(env)
-    hit = _may_end_cache.get(key)
-    if hit is None or hit[0] is not ends:
-        hit = (ends, ends.any(axis=1))
-        if len(_may_end_cache) >= 4:
-            _may_end_cache.clear()
-        _may_end_cache[key] = hit
-    return hit[1]
