@@ -32,6 +32,9 @@ from seapot.mdp import Solution
 from seapot.model import TabularModel
 
 
+REFRESH = ("every", "doubling")  # RMaxConfig.refresh
+
+
 @dataclass(frozen=True)
 class RMaxConfig:
     """R-MAX hyper-parameters.
@@ -49,6 +52,11 @@ class RMaxConfig:
             slippery world freezes a single sampled outcome as if it were certain.
         replan_budget: at most this many backups per observation (-1: until converged); the
             queue left over is worked off in later observations.
+        refresh: when a known pair's refined distribution reaches the planning model (with
+            `update_known`): "every" visit, or "doubling": at m, 2m, 4m, ... visits and whenever
+            an outcome is met for the first time, as UCRL2 replans when a count doubles. Each
+            refresh of a slippery house's pair sets off hundreds of backups however many visits
+            came before; the estimate between doublings is from at least half the data.
     """
 
     gamma: float = 0.95
@@ -57,12 +65,15 @@ class RMaxConfig:
     sweep_threshold: float = 1e-3
     update_known: bool = True
     replan_budget: int = -1
+    refresh: str = "doubling"
 
     def __post_init__(self) -> None:
         if not 0.0 < self.gamma < 1.0:
             raise ConfigError(f"R-MAX gamma must be in (0, 1), got {self.gamma}")
         if self.m < 1:
             raise ConfigError(f"R-MAX m (visits to know a pair) must be >= 1, got {self.m}")
+        if self.refresh not in REFRESH:
+            raise ConfigError(f"R-MAX refresh must be one of {', '.join(REFRESH)}, got {self.refresh!r}")
 
     @property
     def v_max(self) -> float:
@@ -154,13 +165,15 @@ class RMaxAgent:
         Pass `terminated` (the task ended), not a time-limit truncation: a truncated episode
         says nothing about the model.
         """
-        self.model.update(s, a, r, s2, terminated)
+        k = self.model.update(s, a, r, s2, terminated)
         if self.model.capacity != self.arrays.cont.shape[2]:
             self._widen()
         visits = self.model.total[s, a]
         need = self.config.m
         newly_known = visits >= need and not self.known[s, a]
-        if visits < need or not (newly_known or self.config.update_known):
+        refine = self.config.update_known and _refresh_due(
+            visits, self.model.count[s, a, k] == 1, need, self.config.refresh == "doubling")
+        if visits < need or not (newly_known or refine):
             self.last_backups = 0
             return False
         if newly_known:
@@ -235,6 +248,17 @@ class RMaxAgent:
             self.known[s, a] = True
             self._refresh(int(s), int(a))
         self.solve()
+
+
+@numba.njit(cache=True)
+def _refresh_due(visits, first_outcome, m, doubling):
+    """Whether a known pair's visit refreshes its planning model (see `RMaxConfig.refresh`)."""
+    if not doubling or first_outcome:
+        return True
+    if visits % m != 0:
+        return False
+    t = visits // m
+    return (t & (t - 1)) == 0
 
 
 @numba.njit(cache=True)

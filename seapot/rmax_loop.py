@@ -22,7 +22,7 @@ import numpy as np
 
 from seapot import planning
 from seapot.model import _record
-from seapot.rmax import _best_actions, _refresh_pair
+from seapot.rmax import _best_actions, _refresh_due, _refresh_pair
 
 # Why `learn_steps` stopped.
 STOP_PYTHON = 0  # the next step is Python's (it may end the episode, or needs draws or edges)
@@ -36,7 +36,7 @@ def learn_steps(s, t_left, nxt, reward, may_end, slip, slips, ui, noisy, n_noise
                 succ, done, count, reward_sum, total, n_slots,
                 pred_head, pred_next, pred_pair, pred_slot, n_edges,
                 known, allowed, pinned, bonus, cont, rsa, value, propagated,
-                heap, pos, key, size, gamma, threshold, budget, m, update_known, rng,
+                heap, pos, key, size, gamma, threshold, budget, m, update_known, doubling, rng,
                 trace_s, trace_a, trace_r):
     """Take learning steps from state `s` until one of the STOP reasons (or `t_left` steps).
 
@@ -76,7 +76,8 @@ def learn_steps(s, t_left, nxt, reward, may_end, slip, slips, ui, noisy, n_noise
             pred_head[s2] = n_edges
             n_edges += 1
         last_backups = 0
-        if total[s, a] >= m and (update_known or not known[s, a]):
+        if total[s, a] >= m and (not known[s, a] or (
+                update_known and _refresh_due(total[s, a], count[s, a, k] == 1, m, doubling))):
             if not known[s, a]:
                 known[s, a] = True
                 newly += 1

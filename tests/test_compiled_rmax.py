@@ -17,11 +17,11 @@ from seapot.scenario import load_scenario
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _run(path: str, use_compiled: bool, episodes: int, method: str = "rmax"):
+def _run(path: str, use_compiled: bool, episodes: int, method: str = "rmax", params=None):
     bus = EventBus()
     events = []
     bus.subscribe(events.append)
-    session = start_run(load_scenario(ROOT / path), method, None, run=1, bus=bus)
+    session = start_run(load_scenario(ROOT / path), method, params, run=1, bus=bus)
     session.compiled = use_compiled
     results = [session.run_episode() for _ in range(episodes)]
     learner, env = session.agent.learner, session.env.unwrapped
@@ -71,6 +71,15 @@ def test_compiled_steps_make_the_python_loops_episodes(path, episodes, monkeypat
     assert ours[3] == theirs[3]
     if "household" in path:
         assert compiled.STOP_WIDEN in stops  # a pair met a new outcome inside the compiled loop
+
+
+def test_compiled_steps_refresh_known_pairs_as_python_does_at_every_visit(monkeypatch):
+    """The default refreshes a known pair when its count doubles; "every" visit is the same loop."""
+    path, params = "scenarios/houses/household.toml", {"refresh": "every"}
+    ours, theirs = _run(path, True, 2, params=params), _run(path, False, 2, params=params)
+    assert ours[0] == theirs[0] and ours[1] == theirs[1] and ours[3] == theirs[3]
+    for name, value in theirs[2].items():
+        assert np.array_equal(ours[2][name], value), name
 
 
 def test_most_steps_are_compiled_and_the_edge_list_grows_as_before(monkeypatch):

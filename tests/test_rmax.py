@@ -145,7 +145,35 @@ def test_forbidden_actions_are_never_taken():
     assert np.all(agent.q_table()[:, 0] == -np.inf)
 
 
+@pytest.mark.parametrize("refresh, due", [
+    ("every", [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]),
+    ("doubling", [1, 2, 4, 5, 8]),  # visits 1, 2, 4, 8, and visit 5's outcome, never met before
+])
+def test_a_known_pair_reaches_the_plan_at_each_visit_or_when_its_count_doubles(refresh, due):
+    agent = RMaxAgent(4, 2, RMaxConfig(m=1, refresh=refresh))
+    refreshed = []
+    for visit in range(1, 11):
+        agent.observe(0, 1, -1.0, 3 if visit == 5 else 2, False)
+        if agent.last_backups > 0:  # replanned: a refresh always backs its own state up
+            refreshed.append(visit)
+            m = agent.model
+            assert np.array_equal(agent.arrays.cont[0, 1, :2], m.count[0, 1, :2] / m.total[0, 1])
+    assert refreshed == due
+    # outcome 3, met once, as the plan last saw it: at visit 8 (of 8), or at visit 10 (of 10)
+    assert agent.arrays.cont[0, 1, 1] == (1 / 8 if refresh == "doubling" else 1 / 10)
+
+
+def test_doubling_counts_in_multiples_of_m():
+    from seapot.rmax import _refresh_due
+
+    assert [v for v in range(1, 20) if _refresh_due(v, False, 2, True)] == [2, 4, 8, 16]
+    assert [v for v in range(1, 20) if _refresh_due(v, False, 3, True)] == [3, 6, 12]
+    assert _refresh_due(7, True, 3, True) and _refresh_due(7, False, 3, False)
+
+
 def test_config_errors():
+    with pytest.raises(ConfigError, match="refresh"):
+        RMaxConfig(refresh="sometimes")
     with pytest.raises(ConfigError, match="m"):
         RMaxConfig(m=0)
     with pytest.raises(ConfigError, match="gamma"):

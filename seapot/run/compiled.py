@@ -62,7 +62,8 @@ def _compiled_steps(session) -> None:
         model.pred_head, model.pred_next, model.pred_pair, model.pred_slot, model.n_edges,
         learner.known, learner.allowed, learner.pinned, learner.terminal_bonus, arrays.cont, arrays.rsa,
         learner.value, sweeper.propagated, sweeper.heap, sweeper.pos, sweeper.key, sweeper.size,
-        cfg.gamma, sweeper.threshold, cfg.replan_budget, cfg.m, cfg.update_known, session.agent.rng,
+        cfg.gamma, sweeper.threshold, cfg.replan_budget, cfg.m, cfg.update_known, cfg.refresh == "doubling",
+        session.agent.rng,
         trace_s, trace_a, trace_r)
     model.n_edges, sweeper.size = int(n_edges), int(size)
     sweeper.backups += int(backups)
