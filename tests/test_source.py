@@ -22,8 +22,8 @@ from voxelhome.tasks import STEP_REWARD, SUCCESS_REWARD
 @pytest.fixture(scope="module")
 def taxi_knowledge():
     env = gym.make("voxelhome/Taxi-v0")
-    return learn_source(env, make_adapter(env), 20, np.random.default_rng(4), RMaxConfig(),
-                        {"env_id": "voxelhome/Taxi-v0", "seed": 4})
+    return learn_source(env, make_adapter(env), 20, np.random.default_rng(0), RMaxConfig(),
+                        {"env_id": "voxelhome/Taxi-v0", "seed": 0})
 
 
 def test_knowledge_matches_the_true_model(taxi_knowledge):
