@@ -32,7 +32,7 @@ import numpy as np
 
 from seapot import planning
 from seapot.exceptions import ConfigError
-from seapot.subspace import Subspace
+from seapot.subspace import Subspace, _sorted
 from seapot.target_model import TargetModel
 
 
@@ -273,26 +273,41 @@ class RMaxExplorer(Explorer):
         ctx, sub, model = self.ctx, self.sub, self.ctx.model
         self._admit_successors()
         parent = np.asarray(sub.parent, dtype=np.int64)
-        L, A = parent.size, model.n_actions
-        arr = model.arrays
-        succ_p, cont, rsa = arr.succ[parent].astype(np.int64), arr.cont[parent].copy(), arr.rsa[parent].copy()
-        known = self._known = model.known_mask(parent, ctx.m)
-        if ctx.learned_rows == "empirical":
-            succ_p, cont, rsa = _empirical(model.seen, parent, succ_p.shape[2], known, succ_p, cont, rsa)
-        replaced, bonus = optimism(ctx, parent, ~known)
+        A = model.n_actions
         allowed = np.zeros(A, bool)
         allowed[self.actions] = True
         lut = self._local_index(parent)
-        succ, cont, rsa, self._plain_cont, self._plain_rsa, hopeful = _assemble(
-            succ_p, cont, rsa, replaced, bonus, allowed, float(ctx.bound), lut)
+        if self._compiled_rows():  # classic optimism (the paper's): M' in one compiled call
+            seen, arr = model.seen, model.arrays
+            (succ, cont, rsa, self._plain_cont, self._plain_rsa, hopeful, self._known) = _bound_m_prime(
+                parent, arr.succ, arr.cont, arr.rsa, model.visited, ctx.m, model.m_new,
+                ctx.learned_rows == "empirical", seen.succ, seen.count, seen.done, seen.total, seen.reward_sum,
+                ctx.opened, model.src_succ, model.src_prob, model.patched, allowed, float(ctx.bound), lut)
+        else:
+            arr = model.arrays
+            succ_p, cont, rsa = arr.succ[parent].astype(np.int64), arr.cont[parent].copy(), arr.rsa[parent].copy()
+            known = self._known = model.known_mask(parent, ctx.m)
+            if ctx.learned_rows == "empirical":
+                succ_p, cont, rsa = _empirical(model.seen, parent, succ_p.shape[2], known, succ_p, cont, rsa)
+            replaced, bonus = optimism(ctx, parent, ~known)
+            succ, cont, rsa, self._plain_cont, self._plain_rsa, hopeful = _assemble(
+                succ_p, cont, rsa, replaced, bonus, allowed, float(ctx.bound), lut)
         self._hopeful = hopeful  # local indices are stable: M' only grows at the end
         inside = self._in_closure  # the closure only grows, so the mask is kept and extended
         inside[sub.closure] = True
         goal = ~inside[parent]
-        value = np.zeros(L)
+        value = np.zeros(parent.size)
         value[goal] = ctx.potential(parent[goal]) if goal.any() else 0.0
         order = np.flatnonzero(~goal).astype(np.int32)
         return planning.PlanningArrays(succ, np.ascontiguousarray(cont), rsa, order), value, hopeful
+
+    def _compiled_rows(self) -> bool:
+        """Whether `_bound_m_prime` builds M' as the numpy path would: classic optimism, and
+        fewer than 8 slots wherever it sums (numpy sums 8 or more terms pairwise)."""
+        ctx, model = self.ctx, self.ctx.model
+        return (ctx.optimism == "bound"
+                and (ctx.learned_rows != "empirical" or model.seen.succ.shape[2] < 8)
+                and (not ctx.opened or model.src_succ.shape[2] < 8))
 
     def _local_index(self, parent: np.ndarray) -> np.ndarray:
         """Parent state -> local index in M' (-1 outside), kept between builds: M' only grows
@@ -307,19 +322,93 @@ class RMaxExplorer(Explorer):
         closure = np.asarray(sub.closure, dtype=np.int64)
         if self.ctx.learned_rows == "empirical":
             seen = model.seen
-            succ = seen.succ[closure][:, self.actions]
-            live = seen.count[closure][:, self.actions] > 0
+            succ, weight = seen.succ, seen.count
         else:
-            succ = model.arrays.succ[closure][:, self.actions]
-            live = model.prob[closure][:, self.actions] > 0
-        ts = np.unique(succ[live])
+            succ, weight = model.arrays.succ, model.prob
         lut = self._local_index(np.asarray(sub.parent, dtype=np.int64))
-        for t in ts[lut[ts] < 0].tolist():
+        for t in _new_successors(closure, self.actions, succ, weight, lut).tolist():
             if sub.to_local(t) is None:  # (always: the look-up table only skips states in M')
                 if model.visited[t]:
                     sub.add_state(t, float(self.ctx.potential(np.array([t]))[0]))
                 else:  # new ground: explored as part of the closure
                     sub.add_state(t)
+
+
+@numba.njit(cache=True)
+def _new_successors(closure, actions, succ, weight, lut):
+    """The next states with weight > 0 from `closure` under `actions` that are not in M' yet
+    (`lut` -1), sorted and distinct (what np.unique gave)."""
+    found = np.empty(closure.shape[0] * actions.shape[0] * succ.shape[2], np.int64)
+    n = 0
+    for s in closure:
+        for a in actions:
+            for k in range(succ.shape[2]):
+                if weight[s, a, k] > 0:
+                    t = succ[s, a, k]
+                    if lut[t] < 0:
+                        found[n] = t
+                        n += 1
+    ordered = _sorted(found, n)
+    out = np.empty(n, np.int64)
+    m = 0
+    for i in range(n):
+        if m == 0 or ordered[i] != out[m - 1]:
+            out[m] = ordered[i]
+            m += 1
+    return out[:m]
+
+
+@numba.njit(cache=True)
+def _bound_m_prime(parent, a_succ, a_cont, a_rsa, visited, m, m_new, empirical, s_succ, s_count, s_done,
+                   s_total, s_reward_sum, opened, src_succ, src_prob, patched, allowed, bound, lut):
+    """`RMaxExplorer._build`'s M' under classic optimism ("bound"), in one pass: the model's
+    rows of `parent` (with empirical rows, a known pair's as seen in the target: `_empirical`),
+    which pairs are known (`TargetModel.known_mask`), the untried ones replaced by the bound
+    (and, where the view opened up, the pairs the source saw stay put: `optimism`), then
+    `_assemble`. The same numbers as that numpy path (tests/test_explorers.py).
+
+    Returns `_assemble`'s (succ, cont, rsa, plain cont, plain rsa, hopeful) and known (L, A).
+    """
+    L, A, K = parent.shape[0], a_succ.shape[1], a_succ.shape[2]
+    n = s_succ.shape[2]
+    W = max(K, n) if empirical else K
+    succ_p = np.zeros((L, A, W), np.int64)
+    cont = np.zeros((L, A, W))
+    rsa = np.empty((L, A))
+    known = np.empty((L, A), np.bool_)
+    replaced = np.empty((L, A), np.bool_)
+    for i in range(L):
+        s = parent[i]
+        need = m if visited[s] else max(m, m_new)
+        for a in range(A):
+            kn = s_total[s, a] >= need
+            known[i, a] = kn
+            if empirical and kn:
+                t = max(s_total[s, a], 1)
+                acc = 0.0
+                for k in range(n):
+                    succ_p[i, a, k] = s_succ[s, a, k]
+                    cont[i, a, k] = 0.0 if s_done[s, a, k] else s_count[s, a, k] / t
+                    acc += s_reward_sum[s, a, k]
+                rsa[i, a] = acc / t
+            else:
+                for k in range(K):
+                    succ_p[i, a, k] = a_succ[s, a, k]
+                    cont[i, a, k] = a_cont[s, a, k]
+                rsa[i, a] = a_rsa[s, a]
+            rep = not kn
+            if opened and not rep and not patched[s, a]:
+                stay = 0.0
+                for k in range(src_succ.shape[2]):
+                    stay += src_prob[s, a, k] if src_succ[s, a, k] == s else 0.0
+                stayed = False
+                for k in range(n):
+                    if s_succ[s, a, k] == s and s_count[s, a, k] > 0:
+                        stayed = True
+                rep = stay >= 0.5 and not stayed
+            replaced[i, a] = rep
+    out = _assemble(succ_p, cont, rsa, replaced, np.zeros((L, A)), allowed, bound, lut)
+    return out[0], out[1], out[2], out[3], out[4], out[5], known
 
 
 def optimism(ctx: ExplorerContext, parent: np.ndarray, unknown: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -185,6 +185,94 @@ def test_compiled_subspace_rows_match_the_numpy_formulas():
     assert np.array_equal(e_cont, np.where(k3, p, np.pad(cont, pad)))
 
 
+@pytest.mark.parametrize("empirical, opened", [(True, False), (True, True), (False, True), (False, False)])
+def test_m_prime_under_classic_optimism_in_one_call_is_the_numpy_path(empirical, opened):
+    """`_bound_m_prime` builds the paper's M' in one compiled pass; here against the numpy
+    path it replaces (the target model's rows, `known_mask`, `_empirical`, `optimism`,
+    `_assemble`) on random rows: new ground, outcomes that end the episode, pairs the source
+    saw stay put, patched pairs, successors outside M'."""
+    from types import SimpleNamespace
+
+    from seapot.explorers import _assemble, _bound_m_prime, _empirical, optimism
+
+    rng = np.random.default_rng(2)
+    L, A, K, S, n = 9, 4, 3, 24, 5
+    parent = rng.choice(S, L, replace=False)
+    lut = np.full(S, -1, np.int64)
+    lut[parent[:6]] = np.arange(6)  # three parent states are not in M' yet
+    arrays = SimpleNamespace(succ=rng.integers(S, size=(S, A, K)).astype(np.int32), cont=rng.random((S, A, K)),
+                             rsa=rng.normal(size=(S, A)))
+    count = rng.integers(0, 3, size=(S, A, n))
+    succ_seen = rng.integers(S, size=(S, A, n)).astype(np.int32)
+    succ_seen[parent[0], 1, 0] = parent[0]  # a pair seen to stay put
+    seen = SimpleNamespace(succ=succ_seen, count=count, done=rng.random((S, A, n)) < 0.2, total=count.sum(axis=2),
+                           reward_sum=rng.normal(size=(S, A, n)) * (count > 0))
+    src_succ = rng.integers(S, size=(S, A, K)).astype(np.int32)
+    src_succ[parent, :, 0] = parent[:, None]  # the source saw these stay put, with probability p[..., 0]
+    src_prob = rng.dirichlet(np.ones(K), size=(S, A))
+    visited = rng.random(S) < 0.7
+    model = SimpleNamespace(arrays=arrays, seen=seen, visited=visited, src_succ=src_succ, src_prob=src_prob,
+                            patched=rng.random((S, A)) < 0.2, m_new=2,
+                            known_mask=lambda states, m: seen.total[states] >= np.where(visited[states], m, 2)[:, None])
+    ctx = SimpleNamespace(model=model, optimism="bound", opened=opened, m=1)
+    allowed = np.array([True, False, True, True])
+
+    succ_p, cont, rsa = arrays.succ[parent].astype(np.int64), arrays.cont[parent].copy(), arrays.rsa[parent].copy()
+    known = model.known_mask(parent, 1)
+    if empirical:
+        succ_p, cont, rsa = _empirical(seen, parent, K, known, succ_p, cont, rsa)
+    replaced, bonus = optimism(ctx, parent, ~known)
+    want = _assemble(succ_p, cont, rsa, replaced, bonus, allowed, 7.5, lut)
+    got = _bound_m_prime(parent, arrays.succ, arrays.cont, arrays.rsa, visited, 1, 2, empirical, seen.succ,
+                         seen.count, seen.done, seen.total, seen.reward_sum, opened, src_succ, src_prob,
+                         model.patched, allowed, 7.5, lut)
+    assert 0 < known.sum() < known.size and (replaced & known).any() == opened
+    for name, a, b in zip(("succ", "cont", "rsa", "plain cont", "plain rsa", "hopeful", "known"), got, (*want, known)):
+        assert a.dtype == b.dtype and np.array_equal(a, b), name
+
+
+def test_new_successors_are_np_unique_of_the_live_ones_outside_m_prime():
+    from seapot.explorers import _new_successors
+
+    rng = np.random.default_rng(3)
+    S, A, K = 40, 5, 3
+    succ = rng.integers(S, size=(S, A, K)).astype(np.int32)
+    weight = np.where(rng.random((S, A, K)) < 0.6, rng.random((S, A, K)), 0.0)
+    closure, actions = rng.choice(S, 8, replace=False), np.array([0, 2, 3])
+    lut = np.where(rng.random(S) < 0.5, 1, -1)
+    live = succ[closure][:, actions][weight[closure][:, actions] > 0]
+    want = np.unique(live)
+    want = want[lut[want] < 0]
+    got = _new_successors(closure, actions, succ, weight, lut)
+    assert want.size > 3 and np.array_equal(got, want)
+
+
+def test_the_paper_variant_builds_m_prime_in_one_call_and_runs_as_before(monkeypatch):
+    from seapot import explorers
+
+    calls = []
+    fast = explorers._bound_m_prime
+
+    def spy(*args):
+        calls.append(bool(args[13]))  # opened
+        return fast(*args)
+
+    def removed_case():  # the doorway open in the target, shut in the source: the view opens up
+        kwargs = {"house": "household", "task": STUDY, "start": (2, 7, 1)}
+        world = gym.make("voxelhome/House-v0", **kwargs)
+        world.unwrapped.world.place(4, 6)
+        source = SourceKnowledge.from_model(world, np.random.default_rng(0))
+        return source, gym.make("voxelhome/House-v0", **kwargs)
+
+    monkeypatch.setattr(explorers, "_bound_m_prime", spy)
+    runs = [_run(PaperSeapotConfig(), 4)[0], _run(PaperSeapotConfig(), 4, case=removed_case)[0]]
+    assert calls and any(calls)
+    monkeypatch.setattr(explorers.RMaxExplorer, "_compiled_rows", lambda self: False)
+    n = len(calls)
+    assert runs == [_run(PaperSeapotConfig(), 4)[0], _run(PaperSeapotConfig(), 4, case=removed_case)[0]]
+    assert len(calls) == n
+
+
 def test_the_regions_lookups_agree_with_a_scan_at_every_step():
     # The agent keeps which solved closures hold each state and the composed local policies
     # between phase changes (`seapot.region.Regions`) instead of scanning every region each
