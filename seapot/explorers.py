@@ -180,6 +180,7 @@ class RMaxExplorer(Explorer):
         self._hopeful = np.zeros((0, ctx.model.n_actions), bool)  # (local, action) valued above the model in the last solve
         self._lut = np.full(ctx.model.n_states, -1, np.int64)  # see `_local_index`
         self._in_closure = np.zeros(ctx.model.n_states, bool)  # grows with the closure
+        self._goals, self._goal_values = np.zeros(0, np.int64), np.zeros(0)  # as the last build valued them
         self.refresh()
 
     def act(self, state: int, rng: np.random.Generator) -> int:
@@ -198,8 +199,17 @@ class RMaxExplorer(Explorer):
         model = self.ctx.model
         visits = model.visits(state, action)
         if model.patched[state, action] or visits <= (self.ctx.m if model.visited[state] else model.m_new) \
-                or self.hopeful(state, action) or self.sub.to_local(next_state) is None:
+                or self.hopeful(state, action) or self.sub.to_local(next_state) is None or self._goals_moved():
             self.refresh()
+
+    def _goals_moved(self) -> bool:
+        """Whether a local goal's potential moved since M' was solved with it: a potential read
+        off the target model's values (the default's) falls as the model learns that the way
+        on is blocked, and a q solved with the old one keeps the agent walking into the wall."""
+        if not self._goals.size:
+            return False
+        now = self.ctx.potential(self._goals)
+        return bool(np.abs(now - self._goal_values).max() > self.ctx.model.tie)
 
     def hopeful(self, state: int, action: int) -> bool:
         """Whether the last solve valued (state, action) above the model's prediction."""
@@ -298,6 +308,7 @@ class RMaxExplorer(Explorer):
         goal = ~inside[parent]
         value = np.zeros(parent.size)
         value[goal] = ctx.potential(parent[goal]) if goal.any() else 0.0
+        self._goals, self._goal_values = parent[goal], value[goal]
         order = np.flatnonzero(~goal).astype(np.int32)
         return planning.PlanningArrays(succ, np.ascontiguousarray(cont), rsa, order), value, hopeful
 

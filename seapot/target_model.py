@@ -262,6 +262,18 @@ class TargetModel:
             self.sweeper.run(self.arrays, self.value, self.pinned, self.edges.lists, self.gamma)
         return undone
 
+    def settle(self) -> int:
+        """Solve the model to within `tie` of its fixed point (warm-started; returns sweeps).
+
+        Prioritised sweeping keeps the values within gamma * threshold / (1 - gamma) of it,
+        which far from the goal is more than the gap between neighbours' values (near
+        -1 / (1 - gamma) every action is worth nearly the same), so greedy acting there can go
+        round in circles; the agent asks for this when it does (`SeapotConfig.resolve_loops`)."""
+        value, sweeps = planning.value_iteration(self.arrays, gamma=self.gamma, tol=self.tie, value0=self.value)
+        self.value[:] = value  # in place: the target-value potential reads this array
+        self.sweeper.propagated[:] = value
+        return sweeps
+
     def hope(self, states: np.ndarray, a: int, targets: np.ndarray) -> list[int]:
         """Hope that (x, a), which the source saw stay put, now leads to `targets[i]` instead
         (a wall or furniture gone): its staying outcome's share goes there until tried. In

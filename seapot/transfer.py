@@ -45,7 +45,7 @@ _DETECTOR_KEYS = ("run_cap", "confirm", "window", "threshold", "rearm", "prune")
 # `seapot experiment ablation` switches these back one at a time.
 PAPER = dict(composition="paper", optimism="bound", potential="source_value", signals=("bocpd",),
              active_epsilon=0.1, active_per="cycle", share_dynamics=False, m_new=1, target_model=False,
-             regrow=True, widen=None, stop=None)  # stop None: "first_goal" by the composition
+             regrow=True, widen=None, stop=None, resolve_loops=0)  # stop None: "first_goal" by the composition
 
 
 @dataclass(frozen=True)
@@ -101,6 +101,11 @@ class SeapotConfig:
         share_dynamics: pool what is seen across task slices (`seapot.experience`).
         detector: overrides of the sensor detectors' `DetectorSettings` (run_cap, confirm,
             window, threshold, rearm, prune); the prior is scaled to the env's sensor.
+        resolve_loops: a state the agent acts in this many times in one episode while
+            following pi^T (and 2, 4, ... times as many) has the target model solved to within
+            its tie first (`TargetModel.settle`): its swept values can be further from the
+            fixed point than neighbours' values are apart far from the goal, and acting
+            greedily on them then turns round in one cell until the step limit. 0: never.
     """
 
     n: int = 3
@@ -124,6 +129,7 @@ class SeapotConfig:
     actions: tuple[int, ...] | None = None
     share_dynamics: bool = True
     detector: dict | None = None
+    resolve_loops: int = 8
 
     @classmethod
     def paper(cls, **overrides) -> SeapotConfig:
@@ -164,6 +170,8 @@ class SeapotConfig:
         need(0.0 <= self.active_epsilon <= 1.0, f"active_epsilon must be in [0, 1], got {self.active_epsilon!r}")
         need(self.active_per in ("step", "cycle"), f"active_per must be 'step' or 'cycle', got {self.active_per!r}")
         need(isinstance(self.n_max, int) and self.n_max >= 1, f"n_max must be an int >= 1, got {self.n_max!r}")
+        need(isinstance(self.resolve_loops, int) and self.resolve_loops >= 0,
+             f"resolve_loops must be an int >= 0, got {self.resolve_loops!r}")
         need(self.stop in (None, "first_goal", "settled"),
              f"stop must be 'first_goal', 'settled' or None, got {self.stop!r}")
         need(self.opened in ("hope", "explore"), f"opened must be 'hope' or 'explore', got {self.opened!r}")
@@ -241,6 +249,7 @@ class SeapotAgent:
             self.widening = Widening(self.model, self.reach, self.source_value, self.actions, opens,
                                      loss=config.widen, n=config.n, n_max=config.largest_n)
         self._cycle = True  # a cycle of Algorithm 1 starts: active exploration may be drawn
+        self._met: dict[int, int] = {}  # state -> times acted in this episode following pi^T
         self._left: set[int] = set()  # solved regions whose closure the agent left this episode
 
     # -- Agent protocol ---------------------------------------------------------------------
@@ -252,6 +261,7 @@ class SeapotAgent:
         self.episode, self.t, self.current = episode, 0, None
         self._cycle = True
         self._left.clear()
+        self._met = {}
         self.monitor.watch(state, features)
         self._check_short(int(state))
 
@@ -273,9 +283,19 @@ class SeapotAgent:
         if region is not None:
             self._mode = "explore"
             return region.explorer.act(int(state), self.rng)
+        if cfg.resolve_loops:
+            self._resolve_loop(int(state))
         a = self.composition.act(int(state), self.regions, self.rng)
         self._mode = "source" if a == self.source_policy[state] else "local"
         return a
+
+    def _resolve_loop(self, state: int) -> None:
+        """Solve the target model exactly when pi^T keeps coming back to `state` (see
+        `SeapotConfig.resolve_loops`): at the k-th, 2k-th, 4k-th, ... time this episode."""
+        met = self._met[state] = self._met.get(state, 0) + 1
+        k = self.config.resolve_loops
+        if met % k == 0 and (met // k) & (met // k - 1) == 0:
+            self.model.settle()
 
     def observe(self, state: int, action: int, reward: float, next_state: int,
                 features: np.ndarray, done: bool) -> None:
@@ -454,6 +474,7 @@ class PaperSeapotConfig(SeapotConfig):
     regrow: bool = PAPER["regrow"]
     widen: float | None = PAPER["widen"]
     stop: str | None = PAPER["stop"]
+    resolve_loops: int = PAPER["resolve_loops"]
 
 
 @dataclass(frozen=True)

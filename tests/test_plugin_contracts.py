@@ -166,6 +166,44 @@ class RewritesTheModel(QLearningExplorer):
         self.ctx.model.tie = 0.0
 
 
+def test_r_max_re_solves_m_prime_when_a_goal_it_was_solved_with_changes_value(world):
+    """The default's goals are valued by the target model, whose values fall as it learns the
+    way on is blocked; M' solved with the old values kept an agent pressing forward into a wall
+    for a whole 7,920-step episode (claim 1's Minecraft-like runs). So a goal whose potential
+    moved re-solves M' on the next step, whatever the step was."""
+    agent = _agent(world)
+    region = _meet_the_change(world, agent)
+    explorer, sub = region.explorer, region.sub
+    goals = np.array([x for x in sub.parent if x not in set(sub.closure.tolist())])
+    assert goals.size and np.array_equal(np.sort(explorer._goals), np.sort(goals))
+    solves = []
+    real = explorer.refresh
+    explorer.refresh = lambda: (solves.append(1), real())[-1]
+    rng = np.random.default_rng(2)
+    # a closure pair the target does as the source did, seen often: no reason of its own to re-solve
+    for x in sub.closure.tolist():
+        a = int(world.source.source_policy[x])
+        if not agent.model.visited[x] or a not in set(sub.actions.tolist()):
+            continue
+        for _ in range(3):
+            s2, r, done = _step(world, x, a, rng)
+            agent.model.observe(x, a, r, s2, done)
+        if not agent.model.patched[x, a] and s2 in sub and not done:
+            break
+    else:
+        pytest.fail("no closure pair the target does as the source did")
+    explorer.observe(x, a, r, s2, done)
+    n = len(solves)
+    explorer.observe(x, a, r, s2, done)
+    assert len(solves) == n  # the pair alone re-solves nothing
+    q_then = explorer.q.copy()
+    agent.model.value[goals] -= 50.0  # what the target model learned meanwhile
+    explorer.observe(x, a, r, s2, done)
+    assert len(solves) == n + 1 and not np.array_equal(explorer.q, q_then)
+    explorer.observe(x, a, r, s2, done)
+    assert len(solves) == n + 1  # solved with the new values: nothing moved since
+
+
 @pytest.mark.parametrize("broken, message", [
     (PatchesTheModel, "has no attribute 'observe'"),
     (RewritesTheModel, "read-only"),

@@ -213,3 +213,44 @@ def test_patching_every_slice_at_once_is_patching_them_one_by_one(monkeypatch):
     one_by_one = run()
     for ours, theirs in zip(batched, one_by_one):
         assert ours.shape == theirs.shape and np.array_equal(ours, theirs)
+
+
+def test_settle_solves_the_swept_values_to_within_the_tie_in_place():
+    env = gym.make("voxelhome/House-v0", house="household", task={"kind": "navigate", "goal": "study"})
+    _, model = _model(env.unwrapped)
+    u = env.unwrapped
+    s = _state(u, 4, 7, N)
+    for _ in range(3):  # the doorway seen shut: patched, swept
+        model.observe(s, FORWARD, -1.0, s, False)
+    exact, _ = planning.value_iteration(model.arrays, gamma=model.gamma, tol=1e-10, value0=model.value.copy())
+    # what sweeping leaves: values within gamma * threshold / (1 - gamma) of the fixed point
+    bound = model.gamma * model.sweeper.threshold / (1 - model.gamma)
+    model.value[:] += np.random.default_rng(0).uniform(-bound, bound, model.value.size)
+    array = model.value
+    model.settle()
+    assert model.value is array  # the target-value potential reads this very array
+    assert np.abs(model.value - exact).max() <= model.tie < bound
+    assert np.array_equal(model.sweeper.propagated, model.value)
+
+
+def test_a_state_met_again_and_again_has_the_model_settled_at_k_2k_4k_visits(monkeypatch):
+    env = gym.make("voxelhome/House-v0", house="household", task={"kind": "navigate", "goal": "study"})
+    source = SourceKnowledge.from_model(env, np.random.default_rng(0))
+    settled = []
+    agent = SeapotAgent(source, SeapotConfig(resolve_loops=3), rng=np.random.default_rng(0), env=env)
+    monkeypatch.setattr(agent.model, "settle", lambda: settled.append(agent.t))
+    obs, info = env.reset(seed=0)
+    agent.begin_episode(0, np.zeros(1), 0)
+    for _ in range(25):
+        agent.act(7)
+    assert len(settled) == 4  # at 3, 6, 12 and 24 visits
+    agent.begin_episode(0, np.zeros(1), 1)  # a new episode counts afresh
+    for _ in range(2):
+        agent.act(7)
+    assert len(settled) == 4
+    off = SeapotAgent(source, SeapotConfig(resolve_loops=0), rng=np.random.default_rng(0), env=env)
+    monkeypatch.setattr(off.model, "settle", lambda: settled.append(-1))
+    off.begin_episode(0, np.zeros(1), 0)
+    for _ in range(25):
+        off.act(7)
+    assert len(settled) == 4
