@@ -287,14 +287,14 @@ class RMaxExplorer(Explorer):
         allowed = np.zeros(A, bool)
         allowed[self.actions] = True
         lut = self._local_index(parent)
+        arr = model.arrays
         if self._compiled_rows():  # classic optimism (the paper's): M' in one compiled call
-            seen, arr = model.seen, model.arrays
+            seen = model.seen
             (succ, cont, rsa, self._plain_cont, self._plain_rsa, hopeful, self._known) = _bound_m_prime(
                 parent, arr.succ, arr.cont, arr.rsa, model.visited, ctx.m, model.m_new,
                 ctx.learned_rows == "empirical", seen.succ, seen.count, seen.done, seen.total, seen.reward_sum,
                 ctx.opened, model.src_succ, model.src_prob, model.patched, allowed, float(ctx.bound), lut)
         else:
-            arr = model.arrays
             succ_p, cont, rsa = arr.succ[parent].astype(np.int64), arr.cont[parent].copy(), arr.rsa[parent].copy()
             known = self._known = model.known_mask(parent, ctx.m)
             if ctx.learned_rows == "empirical":
@@ -376,7 +376,7 @@ def _bound_m_prime(parent, a_succ, a_cont, a_rsa, visited, m, m_new, empirical, 
     rows of `parent` (with empirical rows, a known pair's as seen in the target: `_empirical`),
     which pairs are known (`TargetModel.known_mask`), the untried ones replaced by the bound
     (and, where the view opened up, the pairs the source saw stay put: `optimism`), then
-    `_assemble`. The same numbers as that numpy path (tests/test_explorers.py).
+    `_assemble`. The same numbers as that numpy path (tests/test_paper_variant.py).
 
     Returns `_assemble`'s (succ, cont, rsa, plain cont, plain rsa, hopeful) and known (L, A).
     """
