@@ -22,6 +22,7 @@ sub-space there.
 
 from __future__ import annotations
 
+import weakref
 from typing import NamedTuple
 
 import numpy as np
@@ -31,6 +32,21 @@ from seapot.experience import TaskSlices
 from seapot.target_model import Verdict
 
 SIGNALS = ("bocpd", "model")
+
+_PRIMED: dict[int, dict] = {}  # id(source) -> settings -> state -> primed rows, while the source lives
+
+
+def _primed_rows(source, settings: DetectorSettings) -> dict:
+    """The primed detector rows of this source under these settings, shared by every monitor
+    of the process (the runs of an experiment), dropped with the source."""
+    key = id(source)
+    if key not in _PRIMED:
+        try:
+            weakref.finalize(source, _PRIMED.pop, key, None)
+        except TypeError:  # a source that cannot be followed (no weak references): not shared
+            return {}
+        _PRIMED[key] = {}
+    return _PRIMED[key].setdefault(settings, {})
 
 
 class Change(NamedTuple):
@@ -64,6 +80,9 @@ class ChangeMonitor:
         self._lanes = np.arange(self.width, dtype=np.int64)
         n_keys = (source.n_states // slices.k) * self.width
         self.detector = DetectorBank(settings, n_states=n_keys) if use_bocpd else None
+        # state -> its primed detector rows (or () for no readings), shared by every monitor
+        # of this source and these settings in the process: the runs of an experiment.
+        self._primed = _primed_rows(source, settings) if use_bocpd else {}
         self.changed: set[int] = set()
         self.acknowledged: set[tuple[int, int, int, bool]] = set()
         self.last_probability: dict[int, float] = {}
@@ -77,15 +96,27 @@ class ChangeMonitor:
             return self._watch_vector(state, features)
         pose = state // self.slices.k
         if pose not in self.detector:
-            history = self.source.sensor_history(state)
-            if len(history):
-                self.detector.prime(pose, history[:, 0])
+            self._prime(pose, state)
         x = float(features[0])
         reading = self.detector.update(pose, x)
         self.last_probability[int(state)] = float(reading.probability)
         self._before = self.recent.get(pose, x)  # what this pose read lately, for `_opened`
         self.recent[pose] = 0.8 * self._before + 0.2 * x
         return bool(reading.detected)
+
+    def _prime(self, pose: int, state: int) -> None:
+        """Prime the pose's detector with the source's readings at `state` (the first state of
+        the pose met), from the rows saved when another run of this source primed it."""
+        rows = self._primed.get(state)
+        if rows is None:
+            history = self.source.sensor_history(state)
+            rows = ()
+            if len(history):
+                self.detector.prime(pose, history[:, 0])
+                rows = self.detector.rows(pose)
+            self._primed[state] = rows
+        elif rows:
+            self.detector.set_rows(pose, rows)
 
     def _watch_vector(self, state: int, features: np.ndarray) -> bool:
         """`watch` for a vector sensor: every component to its own detector (key pose * F + j)."""

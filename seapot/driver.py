@@ -8,8 +8,7 @@ runner calls `run_episode`; the viewer calls `step` from its timer, so both see 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
@@ -37,8 +36,9 @@ class Agent(Protocol):
         """Which policy chose the last action: "source", "local", "explore" or "learn"."""
 
 
-@dataclass
-class StepResult:
+class StepResult(NamedTuple):
+    """One step: what the agent did where, and what the env said (a tuple: one is made every step)."""
+
     state: int
     action: int
     reward: float

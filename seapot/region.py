@@ -86,6 +86,7 @@ class Regions(list):
         self._composed: dict[int, int] | None = None
         self._solved: dict[int, list[Region]] = {}  # closure state -> solved regions holding it
         self._indexed: dict[int, list[int]] = {}  # id(region) -> the states it is indexed under
+        self._order: dict[int, int] = {}  # id(region) -> its place in the list
 
     def changed(self, *regions: Region) -> None:
         """`regions` were added, or their phase or local policy changed."""
@@ -100,8 +101,21 @@ class Regions(list):
                 self._indexed[id(r)] = states
 
     def append(self, region: Region) -> None:
+        self._order[id(region)] = len(self)
         super().append(region)
         self.changed(region)
+
+    def latest_holding(self, state: int) -> Region | None:
+        """The latest region extracted whose closure holds `state`, of those not merged away
+        (solved ones from the index, then the few being explored)."""
+        best, at = None, -1
+        for r in self._solved.get(state, ()):
+            if self._order[id(r)] > at:
+                best, at = r, self._order[id(r)]
+        for r in self.open:
+            if self._order[id(r)] > at and state in r.sub:
+                best, at = r, self._order[id(r)]
+        return best
 
     @property
     def open(self) -> list[Region]:

@@ -192,7 +192,7 @@ class Subspace:
 
     def __contains__(self, state: int) -> bool:
         """True for states of the closure (where the local policy applies)."""
-        return int(state) in self._in_closure
+        return state in self._in_closure  # numpy ints hash and compare as ints do
 
     def to_local(self, state: int) -> int | None:
         """The sub-space index of a closure or frontier state, or None outside both."""

@@ -29,6 +29,7 @@ import numpy as np
 
 from seapot import planning
 from seapot.experience import Experience
+from seapot.model import _record
 
 
 class Verdict(IntEnum):
@@ -157,7 +158,30 @@ class TargetModel:
     # ---- learning ---------------------------------------------------------------------------
 
     def observe(self, s: int, a: int, r: float, s2: int, done: bool) -> Verdict:
-        """Count a transition, patch what it contradicts, replan; returns its verdict."""
+        """Count a transition, patch what it contradicts, replan; returns its verdict.
+
+        One compiled call does all of it (`_observe_common`) unless the transition needs
+        what only the Python path does (a hope settled, stale counts forgotten, an arrival
+        re-read, or arrays grown); both paths give the same arrays (tests/test_target_model.py).
+        """
+        seen, arr, edges, sw = self.experience.seen, self.arrays, self.edges, self.sweeper
+        slices = self.experience.slices
+        v, edges_n, size, backups = _observe_common(
+            self.src_succ, self.src_prob, self.src_done, self.src_reward, self.arrive_done, self.arrive_delta,
+            self.visited, self.hoped, self.patched, self.arrived, slices.k, slices.shared,
+            seen.succ, seen.done, seen.count, seen.reward_sum, seen.total, seen.n_slots,
+            self.m_new, self.new_ground_value, arr.succ, arr.cont, arr.rsa, self.prob, self._patched_slots,
+            edges.head, edges.nxt, edges.pair, edges.slot, edges.n,
+            sw.heap, sw.pos, sw.key, sw.size, self.value, sw.propagated, self.pinned, self.gamma, sw.threshold,
+            s, a, float(r), s2, bool(done))
+        if v < 0:
+            return self._observe(s, a, r, s2, done)
+        edges.n, sw.size = edges_n, size
+        sw.backups += backups
+        return _VERDICTS[v]
+
+    def _observe(self, s: int, a: int, r: float, s2: int, done: bool) -> Verdict:
+        """`observe` step by step, for every transition (`_observe_common` takes the usual ones)."""
         verdict, k = self.verdict(s, a, r, s2, done)
         if self.hoped[s, a] and (s2 == s or verdict == Verdict.NEW_SUCCESSOR):
             self._settle_hope(s, a, still_blocked=s2 == s)
@@ -418,6 +442,61 @@ def _slot_of(succ, prob, s, a, s2):
         if succ[s, a, k] == s2 and prob[s, a, k] > 0:
             return k
     return -1
+
+
+@numba.njit(cache=True)
+def _observe_common(src_succ, src_prob, src_done, src_reward, arrive_done, arrive_delta, visited, hoped,
+                    patched, arrived, k_slices, shared, seen_succ, seen_done, count, reward_sum, total,
+                    n_slots, m_new, new_ground_value, succ, cont, rsa, prob, patched_slots,
+                    e_head, e_nxt, e_pair, e_slot, e_n, heap, pos, key, size, value, propagated, pinned,
+                    gamma, threshold, s, a, r, s2, done):
+    """`TargetModel._observe` for a transition that needs none of its Python-only steps:
+    returns (verdict, edges used, heap size, backups), or (-1, ...) having changed nothing
+    when it does (a hoped pair, a first contradiction of a visited pair, a new arrival, or
+    an array too small)."""
+    v, k = _verdict(src_succ, src_prob, src_done, src_reward, arrive_done, arrive_delta, visited,
+                    s, a, r, s2, done)
+    if hoped[s, a] or v == 2 or (v == 1 and not patched[s, a] and visited[s]):
+        return -1, e_n, size, 0
+    # TaskSlices.copies: every slice when the pair is shared and the slice kept
+    if k_slices == 1 or s % k_slices != s2 % k_slices or not shared[s // k_slices, a]:
+        states = np.array([s], np.int64)
+        nexts = np.array([s2], np.int64)
+    else:
+        states = (s // k_slices) * k_slices + np.arange(k_slices)
+        nexts = (s2 // k_slices) * k_slices + np.arange(k_slices)
+    patch = v == 1 or v == 3 or patched[s, a] or not visited[s]
+    width = seen_succ.shape[2]
+    extra = 0
+    for i in range(states.shape[0]):  # the slots each copy will hold, before anything changes
+        x, n = states[i], n_slots[states[i], a]
+        found = False
+        for j in range(n):
+            if seen_succ[x, a, j] == nexts[i] and seen_done[x, a, j] == done:
+                found = True
+                break
+        if not found:
+            if n == width:
+                return -1, e_n, size, 0  # the count store must widen
+            n += 1
+        if patch:
+            if n >= 8 or n > succ.shape[2]:
+                return -1, e_n, size, 0  # numpy's summation order, or the model must widen
+            extra += max(n - patched_slots[x, a], 0)
+    if patch and e_n + extra > e_nxt.shape[0]:
+        return -1, e_n, size, 0  # the predecessor lists must grow
+    for i in range(states.shape[0]):
+        _record(seen_succ, seen_done, count, reward_sum, total, n_slots, states[i], a, r, nexts[i], done)
+        arrived[nexts[i]] = True
+    if patch:
+        e_n, size = _patch_rows(states, a, n_slots, total, count, seen_succ, seen_done, reward_sum, visited,
+                                m_new, new_ground_value, succ, cont, rsa, prob, patched_slots, patched,
+                                succ.shape[1], e_head, e_nxt, e_pair, e_slot, e_n, heap, pos, key, size)
+    backups = 0
+    if size > 0:
+        size, backups = planning._ps_run(succ, cont, rsa, value, propagated, pinned, e_head, e_nxt, e_pair,
+                                         e_slot, heap, pos, key, size, gamma, threshold, -1)
+    return v, e_n, size, backups
 
 
 @numba.njit(cache=True)

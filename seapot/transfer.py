@@ -35,7 +35,7 @@ from seapot.exceptions import ConfigError
 from seapot.experience import Experience, TaskSlices
 from seapot.explorers import EXPLORERS, ExplorerContext, make_explorer
 from seapot.potentials import POTENTIALS, make_potential
-from seapot.region import Phase, Region, Regions
+from seapot.region import Region, Regions
 from seapot.subspace import Reachability, Subspace, closure, extract_subspace, frontier
 from seapot.target_model import TargetModel
 from seapot.widening import Widening
@@ -302,7 +302,9 @@ class SeapotAgent:
         s, a, s2 = int(state), int(action), int(next_state)
         self.t += 1
         if self.config.regrow:
-            self._left.update(r.id for r in self.regions.solved_holding(s) if s2 not in r.sub)
+            held = self.regions.solved_holding(s)
+            if held:
+                self._left.update(r.id for r in held if s2 not in r.sub)
         verdict = self.model.observe(s, a, float(reward), s2, bool(done))
         if self.widening is not None:
             self.widening.observe(s, a, s2)
@@ -322,7 +324,7 @@ class SeapotAgent:
         if change.opened and self.widening is not None and self.config.opened == "hope":
             self.widening.start(at, forced=True, n=self.config.n)  # what the sensor now sees past
             return
-        holder = next((r for r in reversed(self.regions) if at in r.sub and r.phase is not Phase.MERGED), None)
+        holder = self.regions.latest_holding(at)
         if holder is None:
             self._extract(at, change.signal, opened=change.opened)
             return
@@ -360,7 +362,7 @@ class SeapotAgent:
         and its local policy has no action here. Then it is extracted again here, n one larger
         (section 8: adaptive n); at `n_max`, the same sub-space is explored again.
         """
-        holder = next((r for r in reversed(self.regions) if state in r.sub and r.phase is not Phase.MERGED), None)
+        holder = self.regions.latest_holding(state)
         if holder is None or holder.exploring:
             return None
         if holder.id not in self._left and not (state == holder.sub.state and state not in holder.policy):

@@ -185,34 +185,63 @@ def test_an_obstacle_added_then_removed_is_walked_through_again_once_seen():
     assert np.mean(reopened[-4:]) > np.mean(blocked[-3:]) + 8, (blocked, reopened)
 
 
-def test_patching_every_slice_at_once_is_patching_them_one_by_one(monkeypatch):
+def _episodes_of_the_moved_table(episodes: int = 2):
+    """Every array of the target model (and its counts) after episodes of scenario 05."""
     from pathlib import Path
 
     from seapot.run.session import start_run
     from seapot.scenario import load_scenario
-    from seapot.target_model import TargetModel
 
     path = Path(__file__).resolve().parents[1] / "scenarios/05_pick_and_place_moved_table.toml"
+    session = start_run(load_scenario(path), "seapot", None, run=0)
+    for _ in range(episodes):
+        session.run_episode()
+    m = session.agent.model
+    seen = m.experience.seen
+    return [m.arrays.succ, m.arrays.cont, m.arrays.rsa, m.prob, m.value, m.patched, m._patched_slots,
+            m.edges.head, m.edges.nxt[:m.edges.n], m.edges.pair[:m.edges.n], m.edges.slot[:m.edges.n],
+            m.sweeper.propagated, np.array([m.edges.n, m.sweeper.size, m.sweeper.backups]), m.arrived,
+            m.visited, seen.succ, seen.done, seen.count, seen.reward_sum, seen.total, seen.n_slots]
 
-    def run():
-        session = start_run(load_scenario(path), "seapot", None, run=0)
-        for _ in range(2):
-            session.run_episode()
-        m = session.agent.model
-        return [m.arrays.succ, m.arrays.cont, m.arrays.rsa, m.prob, m.value, m.patched, m._patched_slots,
-                m.edges.head, m.edges.nxt[:m.edges.n], m.edges.pair[:m.edges.n], m.edges.slot[:m.edges.n],
-                m.sweeper.propagated, np.array([m.edges.n, m.sweeper.size, m.sweeper.backups])]
 
+def _same(ours, theirs):
+    assert len(ours) == len(theirs)
+    for x, y in zip(ours, theirs):
+        assert x.shape == y.shape and np.array_equal(x, y)
+
+
+def test_patching_every_slice_at_once_is_patching_them_one_by_one(monkeypatch):
+    from seapot.target_model import TargetModel
+
+    monkeypatch.setattr(TargetModel, "observe", TargetModel._observe)  # the step-by-step path
     calls = []
     real = TargetModel._patch_all
     monkeypatch.setattr(TargetModel, "_patch_all", lambda self, states, a: (calls.append(len(states)),
                                                                            real(self, states, a)))
-    batched = run()
+    batched = _episodes_of_the_moved_table()
     assert calls and max(calls) > 1  # an observation patched several slices at once
     monkeypatch.setattr(TargetModel, "_patch_all", lambda self, states, a: [self._patch(int(x), a) for x in states])
-    one_by_one = run()
-    for ours, theirs in zip(batched, one_by_one):
-        assert ours.shape == theirs.shape and np.array_equal(ours, theirs)
+    _same(batched, _episodes_of_the_moved_table())
+
+
+def test_one_compiled_observe_is_the_step_by_step_observe(monkeypatch):
+    from seapot import target_model
+    from seapot.target_model import TargetModel
+
+    kernel, verdicts = target_model._observe_common, []
+
+    def counted(*args):
+        out = kernel(*args)
+        verdicts.append(int(out[0]))
+        return out
+
+    monkeypatch.setattr(target_model, "_observe_common", counted)
+    compiled = _episodes_of_the_moved_table(12)
+    taken = [v for v in verdicts if v >= 0]
+    # most transitions take the one call, patching ones (new successors, new ground) among them
+    assert len(taken) > 0.9 * len(verdicts) and {1, 3} & set(taken) and -1 in verdicts
+    monkeypatch.setattr(TargetModel, "observe", TargetModel._observe)
+    _same(compiled, _episodes_of_the_moved_table(12))
 
 
 def test_settle_solves_the_swept_values_to_within_the_tie_in_place():

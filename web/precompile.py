@@ -34,7 +34,8 @@ SIGNATURES = Path(__file__).with_name("kernel_signatures.txt")
 # What the child compiles first: what a detected change runs (the replanning, whose Python is
 # the slowest), then every step's kernels; the rest in the file's order.
 PRIORITY = ("seapot.planning._ps_run", "seapot.planning._heap_push", "seapot.changepoint._kernels.update_one",
-            "seapot.target_model._greedy", "seapot.target_model._verdict", "seapot.model._record_many",
+            "seapot.target_model._greedy", "seapot.target_model._observe_common", "seapot.target_model._verdict",
+            "seapot.model._record_many",
             "seapot.subspace._bfs", "seapot.subspace._frontier", "seapot.explorers._assemble")
 MAX_FILE_BYTES = 1 << 20
 

@@ -127,6 +127,22 @@ class DetectorBank:
             raise ConfigError(f"history of state {state}: every reading must be a finite number")
         self._store.prime(self._slot(state), history)
 
+    def rows(self, state: int) -> tuple[np.ndarray, np.ndarray]:
+        """Copies of the state's detector (its posterior and bookkeeping rows), for `set_rows`."""
+        slot = int(self._slot_of[state])
+        return self._store.post[slot].copy(), self._store.meta[slot].copy()
+
+    def set_rows(self, state: int, rows: tuple[np.ndarray, np.ndarray]) -> None:
+        """Give the state a detector saved by `rows`: priming again from the same history
+        gives the same rows, and copying them back costs two array writes where priming
+        costs a dozen small numpy operations (a run primes every pose it meets, 2,500 in the
+        household)."""
+        if 0 <= state < self._slot_of.size and self._slot_of[state] < 0:
+            slot = self._slot_of[state] = self._store.take()
+        else:
+            slot = self._slot(state)
+        self._store.post[slot], self._store.meta[slot] = rows
+
     def prime_many(self, histories: Mapping[int, ArrayLike]) -> None:
         """`prime` every state of a mapping ``state -> history``, in one vectorised pass.
 

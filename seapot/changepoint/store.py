@@ -38,6 +38,15 @@ class RunLengthStore:
         self.meta = np.zeros((capacity, 3), dtype=np.int64)
         self.size = 0
 
+    def take(self) -> int:
+        """One more slot, its rows left as they are: for a caller that writes both next."""
+        if self.size == self.post.shape[0]:
+            capacity = 2 * self.post.shape[0]
+            self.post = _grown(self.post, capacity)
+            self.meta = _grown(self.meta, capacity)
+        self.size += 1
+        return self.size - 1
+
     def allocate(self, count: int) -> np.ndarray:
         """Hand out ``count`` fresh slots (no readings yet, armed).
 
