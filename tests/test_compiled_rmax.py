@@ -95,3 +95,39 @@ def test_a_run_with_scripted_edits_or_another_method_steps_in_python():
     assert not compiled.applies(session)  # its edit is still to come
     session = start_run(load_scenario(ROOT / "scenarios/houses/household.toml"), "seapot", None, run=0)
     assert not compiled.applies(session)
+
+
+def _run_shaped(path: str, use_compiled: bool, episodes: int, params=None):
+    bus = EventBus()
+    events = []
+    bus.subscribe(events.append)
+    session = start_run(load_scenario(ROOT / path), "rs", params, run=1, bus=bus)
+    session.compiled = use_compiled
+    results = [session.run_episode() for _ in range(episodes)]
+    agent, env = session.agent, session.env.unwrapped
+    state = {"q": agent.table.q, "phi": agent.phi,
+             "counters": np.array([env.state, env.steps, env._ui, env._ni])}
+    rngs = (repr(agent.rng.bit_generator.state), repr(env.np_random.bit_generator.state))
+    return results, events, state, rngs, session, agent.pending
+
+
+@pytest.mark.parametrize("path, episodes, params", [
+    ("scenarios/houses/household.toml", 3, None),  # pick and place, episodes cut at the step limit
+    ("scenarios/houses/minecraft.toml", 2, None),  # navigation
+    ("scenarios/houses/household.toml", 3, {"lam": 0.9}),  # replacing traces
+])
+def test_compiled_reward_shaping_makes_the_python_loops_episodes(path, episodes, params, monkeypatch):
+    steps = []
+    real = compiled.shaped_steps
+    monkeypatch.setattr(compiled, "shaped_steps", lambda *args: (lambda out: (steps.append(int(out[0])), out)[1])(
+        real(*args)))
+    ours = _run_shaped(path, True, episodes, params)
+    assert compiled.applies(ours[4]) and sum(steps) > 0.9 * sum(r[1] for r in ours[0])
+    theirs = _run_shaped(path, False, episodes, params)
+    assert ours[0] == theirs[0]
+    assert len(ours[1]) == len(theirs[1]) and ours[1] == theirs[1]
+    for name, value in theirs[2].items():
+        assert np.array_equal(ours[2][name], value), name
+    assert ours[3] == theirs[3] and ours[5] == theirs[5]
+    agent, other = ours[4].agent, theirs[4].agent
+    assert np.array_equal(agent.trace_pairs, other.trace_pairs) and np.array_equal(agent.traces, other.traces)

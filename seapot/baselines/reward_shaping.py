@@ -100,6 +100,7 @@ class RewardShapingAgent:
 
     name = "rs"
     mode = "learn"
+    compiled_learning = True  # its episodes may be stepped in compiled code (seapot.run.compiled)
 
     def __init__(self, n_states: int, n_actions: int, source_policy: np.ndarray,
                  config: RewardShapingConfig, rng: np.random.Generator,

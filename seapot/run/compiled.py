@@ -1,7 +1,8 @@
-"""Whole R-MAX episodes with the steps compiled code can take exactly taken there.
+"""Whole R-MAX (and reward-shaping) episodes with the steps compiled code can take exactly taken there.
 
 `run_episode(session)` is `RunSession.run_episode` for a run that learns the target with R-MAX
-from nothing on a voxelhome env (`applies`): between the steps Python must take (the episode's
+from nothing, or with reward shaping's SARSA (`seapot.baselines.shaped_loop`), on a
+voxelhome env (`applies`): between the steps Python must take (the episode's
 start, any step that may end it, a step needing a new block of draws, a model that must widen),
 `seapot.rmax_loop.learn_steps` takes the others, and this module then does what the driver, the
 env and the agent would have done for them: the driver's totals and one `StepTaken` per step, in
@@ -15,6 +16,8 @@ from __future__ import annotations
 import numpy as np
 
 from seapot.adapter import InfoStateAdapter
+from seapot.baselines.reward_shaping import RewardShapingAgent
+from seapot.baselines.shaped_loop import shaped_steps
 from seapot.events import StepTaken
 from seapot.rmax import RMaxAgent
 from seapot.rmax_loop import STOP_WIDEN, learn_steps
@@ -24,9 +27,18 @@ def applies(session) -> bool:
     """Whether `run_episode` may run this session's next episode."""
     agent, driver = session.agent, session.driver
     env = session.env.unwrapped
-    return (getattr(agent, "compiled_learning", False) and isinstance(getattr(agent, "learner", None), RMaxAgent)
+    return (getattr(agent, "compiled_learning", False) and _kind(agent) is not None
             and hasattr(env, "step_tables") and isinstance(driver.adapter, InfoStateAdapter)
             and driver._fails is None and not session.schedule.pending)
+
+
+def _kind(agent) -> str | None:
+    """Which compiled loop takes the agent's steps: R-MAX's, shaped SARSA's, or none."""
+    if isinstance(getattr(agent, "learner", None), RMaxAgent):
+        return "rmax"
+    if isinstance(agent, RewardShapingAgent):
+        return "shaped"
+    return None
 
 
 def run_episode(session) -> tuple[float, int, bool]:
@@ -41,6 +53,8 @@ def run_episode(session) -> tuple[float, int, bool]:
 
 
 def _compiled_steps(session) -> None:
+    if _kind(session.agent) == "shaped":
+        return _shaped_steps(session)
     driver, env = session.driver, session.env.unwrapped
     learner: RMaxAgent = session.agent.learner
     model, sweeper, cfg = learner.model, learner.sweeper, learner.config
@@ -77,6 +91,36 @@ def _compiled_steps(session) -> None:
     if pending:  # the step was taken: the model widens in Python, which observes it
         learner.observe(int(s), int(a), float(r), int(s2), False)
         _account(driver, int(s), int(a), float(r), int(s2))
+
+
+def _shaped_steps(session) -> None:
+    """`_compiled_steps` for reward shaping's one-step SARSA (`seapot.baselines.shaped_loop`)."""
+    driver, env, agent = session.driver, session.env.unwrapped, session.agent
+    t_left = env.max_steps - env.steps - 1  # the step that truncates is Python's
+    if t_left <= 0:
+        return
+    nxt, reward, ends = env.step_tables()
+    slips, noise = env.random_ahead()
+    trace_s = np.empty(t_left, np.int64)
+    trace_a = np.empty(t_left, np.int64)
+    trace_r = np.empty(t_left, np.float64)
+    cfg, pending = agent.config, agent.pending
+    p_s, p_a, p_r, p_s2 = pending if pending is not None else (0, 0, 0.0, 0)
+    n_live = agent.trace_pairs.size
+    pairs = np.zeros(n_live + t_left + 1, np.int64)
+    traces = np.zeros(n_live + t_left + 1)
+    pairs[:n_live], traces[:n_live] = agent.trace_pairs, agent.traces
+    steps, s, ui, ni, has, p_s, p_a, p_r, p_s2, n_live = shaped_steps(
+        int(driver.state), t_left, nxt, reward, ends.any(axis=1), float(env.slip), slips,
+        env.sensor_noise != 0.0, noise.shape[0], agent.table.q, agent.phi, agent.table.actions,
+        agent.source_policy, cfg.alpha, cfg.beta, cfg.gamma, cfg.epsilon, cfg.scale, cfg.lam, cfg.trace_min,
+        pairs, traces, n_live, agent.rng, pending is not None, p_s, p_a, p_r, p_s2, trace_s, trace_a, trace_r)
+    agent.pending = (int(p_s), int(p_a), float(p_r), int(p_s2)) if has else None
+    agent.trace_pairs, agent.traces = pairs[:n_live].copy(), traces[:n_live].copy()
+    env.advance(s, steps, ui, ni)
+    nexts = np.append(trace_s[1:steps], s)
+    for i in range(steps):
+        _account(driver, int(trace_s[i]), int(trace_a[i]), float(trace_r[i]), int(nexts[i]))
 
 
 def _account(driver, s: int, a: int, r: float, s2: int) -> None:
