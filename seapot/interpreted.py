@@ -22,6 +22,7 @@ KERNEL_MODULES = (
     "seapot.changepoint._kernels", "seapot.changepoint.offline", "seapot.planning", "seapot.model",
     "seapot.subspace", "seapot.target_model", "seapot.explorers", "seapot.rmax", "seapot.policy_evaluation",
     "seapot.baselines.dyna_q", "seapot.rmax_loop", "seapot.baselines.shaped_loop",
+    "seapot.baselines.dyna_loop",
 )
 _SCANNED = ("seapot", "voxelhome", "web")  # modules whose references to kernels are swapped
 _lock = threading.Lock()

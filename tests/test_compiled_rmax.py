@@ -131,3 +131,47 @@ def test_compiled_reward_shaping_makes_the_python_loops_episodes(path, episodes,
     assert ours[3] == theirs[3] and ours[5] == theirs[5]
     agent, other = ours[4].agent, theirs[4].agent
     assert np.array_equal(agent.trace_pairs, other.trace_pairs) and np.array_equal(agent.traces, other.traces)
+
+
+def _run_dyna(path: str, use_compiled: bool, episodes: int, capacity: int | None = None):
+    from seapot.model import TabularModel
+
+    bus = EventBus()
+    events = []
+    bus.subscribe(events.append)
+    session = start_run(load_scenario(ROOT / path), "dyna-q", None, run=1, bus=bus)
+    session.compiled = use_compiled
+    if capacity is not None:  # room for fewer outcomes a pair: the model widens as it learns
+        m = session.agent.model
+        session.agent.model = TabularModel(m.n_states, m.n_actions, capacity=capacity)
+    results = [session.run_episode() for _ in range(episodes)]
+    agent, env = session.agent, session.env.unwrapped
+    m = agent.model
+    state = {"q": agent.table.q, "succ": m.succ, "done": m.done, "count": m.count, "reward_sum": m.reward_sum,
+             "total": m.total, "n_slots": m.n_slots, "head": m.pred_head, "edges": m.pred_next[:m.n_edges],
+             "edge_pairs": m.pred_pair[:m.n_edges], "slots": m.pred_slot[:m.n_edges],
+             "pairs": agent.pairs[:agent.n_pairs], "counters": np.array([env.state, env.steps, env._ui, env._ni])}
+    rngs = (repr(agent.rng.bit_generator.state), repr(env.np_random.bit_generator.state))
+    return results, events, state, rngs, session
+
+
+@pytest.mark.parametrize("path, episodes, capacity", [
+    ("scenarios/houses/household.toml", 2, None),  # pick and place, episodes cut at the step limit
+    ("scenarios/houses/minecraft.toml", 2, None),  # navigation
+    ("scenarios/houses/household.toml", 2, 1),  # a model that must widen
+])
+def test_compiled_dyna_q_makes_the_python_loops_episodes(path, episodes, capacity, monkeypatch):
+    stops = []
+    real = compiled.dyna_steps
+    monkeypatch.setattr(compiled, "dyna_steps", lambda *args: (lambda out: (stops.append(int(out[0])), out)[1])(
+        real(*args)))
+    ours = _run_dyna(path, True, episodes, capacity)
+    assert compiled.applies(ours[4]) and stops
+    theirs = _run_dyna(path, False, episodes, capacity)
+    assert ours[0] == theirs[0]
+    assert len(ours[1]) == len(theirs[1]) and ours[1] == theirs[1]
+    for name, value in theirs[2].items():
+        assert np.array_equal(ours[2][name], value), name
+    assert ours[3] == theirs[3]
+    if capacity:
+        assert 1 in stops  # a pair met a new outcome inside the compiled loop: Python widened the model

@@ -71,6 +71,7 @@ class DynaQAgent:
 
     name = "dyna-q"
     mode = "learn"
+    compiled_learning = True  # its episodes may be stepped in compiled code (seapot.run.compiled)
 
     def __init__(self, n_states: int, n_actions: int, config: DynaQConfig, rng: np.random.Generator,
                  actions: np.ndarray | None = None) -> None:

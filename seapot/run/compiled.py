@@ -1,7 +1,8 @@
 """Whole R-MAX (and reward-shaping) episodes with the steps compiled code can take exactly taken there.
 
 `run_episode(session)` is `RunSession.run_episode` for a run that learns the target with R-MAX
-from nothing, or with reward shaping's SARSA (`seapot.baselines.shaped_loop`), on a
+from nothing, with reward shaping's SARSA (`seapot.baselines.shaped_loop`) or with Dyna-Q
+(`seapot.baselines.dyna_loop`), on a
 voxelhome env (`applies`): between the steps Python must take (the episode's
 start, any step that may end it, a step needing a new block of draws, a model that must widen),
 `seapot.rmax_loop.learn_steps` takes the others, and this module then does what the driver, the
@@ -16,6 +17,9 @@ from __future__ import annotations
 import numpy as np
 
 from seapot.adapter import InfoStateAdapter
+from seapot.baselines.dyna_loop import STOP_WIDEN as DYNA_STOP_WIDEN
+from seapot.baselines.dyna_loop import dyna_steps
+from seapot.baselines.dyna_q import DynaQAgent, _plan
 from seapot.baselines.reward_shaping import RewardShapingAgent
 from seapot.baselines.shaped_loop import shaped_steps
 from seapot.events import StepTaken
@@ -33,11 +37,13 @@ def applies(session) -> bool:
 
 
 def _kind(agent) -> str | None:
-    """Which compiled loop takes the agent's steps: R-MAX's, shaped SARSA's, or none."""
+    """Which compiled loop takes the agent's steps: R-MAX's, shaped SARSA's, Dyna-Q's, or none."""
     if isinstance(getattr(agent, "learner", None), RMaxAgent):
         return "rmax"
     if isinstance(agent, RewardShapingAgent):
         return "shaped"
+    if isinstance(agent, DynaQAgent):
+        return "dyna"
     return None
 
 
@@ -53,8 +59,11 @@ def run_episode(session) -> tuple[float, int, bool]:
 
 
 def _compiled_steps(session) -> None:
-    if _kind(session.agent) == "shaped":
+    kind = _kind(session.agent)
+    if kind == "shaped":
         return _shaped_steps(session)
+    if kind == "dyna":
+        return _dyna_steps(session)
     driver, env = session.driver, session.env.unwrapped
     learner: RMaxAgent = session.agent.learner
     model, sweeper, cfg = learner.model, learner.sweeper, learner.config
@@ -121,6 +130,43 @@ def _shaped_steps(session) -> None:
     nexts = np.append(trace_s[1:steps], s)
     for i in range(steps):
         _account(driver, int(trace_s[i]), int(trace_a[i]), float(trace_r[i]), int(nexts[i]))
+
+
+def _dyna_steps(session) -> None:
+    """`_compiled_steps` for Dyna-Q's real steps (`seapot.baselines.dyna_loop`)."""
+    driver, env, agent = session.driver, session.env.unwrapped, session.agent
+    t_left = env.max_steps - env.steps - 1  # the step that truncates is Python's
+    if t_left <= 0:
+        return
+    nxt, reward, ends = env.step_tables()
+    slips, noise = env.random_ahead()
+    m, cfg = agent.model, agent.config
+    if m.n_edges >= m.pred_next.shape[0]:
+        m.grow_edges()  # only room: the edges and the order of their use are unchanged
+    while agent.pairs.size < agent.n_pairs + t_left:  # room for a new pair every step
+        agent.pairs = np.concatenate([agent.pairs, np.zeros_like(agent.pairs)])
+    trace_s = np.empty(t_left, np.int64)
+    trace_a = np.empty(t_left, np.int64)
+    trace_r = np.empty(t_left, np.float64)
+    stop, steps, s, ui, ni, n_edges, n_pairs, a, r, s2 = dyna_steps(
+        int(driver.state), t_left, nxt, reward, ends.any(axis=1), float(env.slip), slips,
+        env.sensor_noise != 0.0, noise.shape[0], agent.table.q, agent.table.actions, cfg.alpha, cfg.gamma,
+        cfg.epsilon, cfg.planning_steps, m.succ, m.done, m.count, m.reward_sum, m.total, m.n_slots,
+        m.pred_head, m.pred_next, m.pred_pair, m.pred_slot, m.n_edges, agent.pairs, agent.n_pairs,
+        agent.rng, trace_s, trace_a, trace_r)
+    m.n_edges, agent.n_pairs = int(n_edges), int(n_pairs)
+    pending = stop == DYNA_STOP_WIDEN
+    env.advance(s2 if pending else s, steps + pending, ui, ni)
+    nexts = np.append(trace_s[1:steps], s)
+    for i in range(steps):
+        _account(driver, int(trace_s[i]), int(trace_a[i]), float(trace_r[i]), int(nexts[i]))
+    if pending:  # Q was updated; the model widens here, then the step's planning
+        s, a, r, s2 = int(s), int(a), float(r), int(s2)
+        m.update(s, a, r, s2, False)
+        if cfg.planning_steps:
+            _plan(agent.table.q, m.succ, m.done, m.count, m.reward_sum, m.total, m.n_slots, agent.pairs,
+                  agent.n_pairs, agent.rng.random(2 * cfg.planning_steps), cfg.alpha, cfg.gamma)
+        _account(driver, s, a, r, s2)
 
 
 def _account(driver, s: int, a: int, r: float, s2: int) -> None:
