@@ -167,6 +167,16 @@ def _record(succ, done, count, reward_sum, total, n_slots, s, a, r, s2, d):
 
 
 @numba.njit(cache=True)
+def _link(pred_head, pred_next, pred_pair, pred_slot, n_edges, s2, pair, k):
+    """`TabularModel._add_edge` in compiled code (room checked by the caller); returns the edges."""
+    pred_pair[n_edges] = pair
+    pred_slot[n_edges] = k
+    pred_next[n_edges] = pred_head[s2]
+    pred_head[s2] = n_edges
+    return n_edges + 1
+
+
+@numba.njit(cache=True)
 def _record_many(succ, done, count, reward_sum, total, n_slots, states, a, r, nexts, d):
     for i in range(states.shape[0]):
         if _record(succ, done, count, reward_sum, total, n_slots, states[i], a, r, nexts[i], d) == -1:

@@ -21,7 +21,7 @@ import numba
 import numpy as np
 
 from seapot import planning
-from seapot.model import _record
+from seapot.model import _link, _record
 from seapot.rmax import _best_actions, _refresh_due, _refresh_pair
 
 # Why `learn_steps` stopped.
@@ -29,6 +29,22 @@ STOP_PYTHON = 0  # the next step is Python's (it may end the episode, or needs d
 STOP_WIDEN = 1  # the step was taken but the model needs another outcome slot: finish it in Python
 STOP_NO_ACTION = 2  # no allowed action here: Python raises what `act` raises
 TURN_LEFT, TURN_RIGHT = 1, 2
+
+
+@numba.njit(cache=True)
+def table_step(s, a, nxt, reward, slip, slips, ui, noisy, ni):
+    """The env's `step` of action a in state s from its tables and its blocks of draws: the
+    slip turns left or right (as `VoxelHomeEnv.step` draws it), a noisy sensor uses a draw.
+    Returns (next state, reward, slip draws used, noise draws used)."""
+    act = a
+    if slip > 0.0:
+        u = slips[ui]
+        ui += 1
+        if u < slip:
+            act = TURN_LEFT if u < 0.5 * slip else TURN_RIGHT
+    if noisy:
+        ni += 1
+    return nxt[s, act], reward[s, act], ui, ni
 
 
 @numba.njit(cache=True)
@@ -54,27 +70,14 @@ def learn_steps(s, t_left, nxt, reward, may_end, slip, slips, ui, noisy, n_noise
         if n_best == 0:
             return STOP_NO_ACTION, steps, s, ui, ni, n_edges, size, newly, last_backups, backups, -1, 0.0, -1
         a = best[0] if n_best == 1 else best[rng.integers(0, n_best)]
-        act = a
-        if slip > 0.0:
-            u = slips[ui]
-            ui += 1
-            if u < slip:
-                act = TURN_LEFT if u < 0.5 * slip else TURN_RIGHT
-        s2 = nxt[s, act]
-        r = reward[s, act]
-        if noisy:
-            ni += 1
+        s2, r, ui, ni = table_step(s, a, nxt, reward, slip, slips, ui, noisy, ni)
         k = _record(succ, done, count, reward_sum, total, n_slots, s, a, r, s2, False)
         if k == -1:  # a new outcome with no free slot: Python widens the model and observes it
             return STOP_WIDEN, steps, s, ui, ni, n_edges, size, newly, last_backups, backups, a, r, s2
         trace_s[steps], trace_a[steps], trace_r[steps] = s, a, r
         steps += 1
         if count[s, a, k] == 1:  # TabularModel._add_edge
-            pred_pair[n_edges] = s * a_count + a
-            pred_slot[n_edges] = k
-            pred_next[n_edges] = pred_head[s2]
-            pred_head[s2] = n_edges
-            n_edges += 1
+            n_edges = _link(pred_head, pred_next, pred_pair, pred_slot, n_edges, s2, s * a_count + a, k)
         last_backups = 0
         if total[s, a] >= m and (not known[s, a] or (
                 update_known and _refresh_due(total[s, a], count[s, a, k] == 1, m, doubling))):

@@ -40,18 +40,27 @@ def _run(path: str, use_compiled: bool, episodes: int, method: str = "rmax", par
 
 
 class _Outs(list):
-    """Item `index` of what each call of `learn_steps` returns (its stop reason, its steps)."""
+    """Item `index` of what each call of a compiled loop returns (its stop reason, its steps)."""
 
-    def __init__(self, monkeypatch, index: int) -> None:
+    def __init__(self, monkeypatch, index: int, loop: str = "learn_steps") -> None:
         super().__init__()
-        real = compiled.learn_steps
+        real = getattr(compiled, loop)
 
         def spy(*args):
             out = real(*args)
             self.append(int(out[index]))
             return out
 
-        monkeypatch.setattr(compiled, "learn_steps", spy)
+        monkeypatch.setattr(compiled, loop, spy)
+
+
+def _same_runs(ours, theirs) -> None:
+    """Two runs' episodes, events, arrays (item 2, by name) and generators (item 3) are equal."""
+    assert ours[0] == theirs[0]
+    assert len(ours[1]) == len(theirs[1]) and ours[1] == theirs[1]
+    for name, value in theirs[2].items():
+        assert np.array_equal(ours[2][name], value), name
+    assert ours[3] == theirs[3]
 
 
 @pytest.mark.parametrize("path, episodes", [
@@ -63,12 +72,7 @@ def test_compiled_steps_make_the_python_loops_episodes(path, episodes, monkeypat
     stops = _Outs(monkeypatch, 0)
     ours = _run(path, True, episodes)
     assert compiled.applies(ours[4]) and len(stops) > 0
-    theirs = _run(path, False, episodes)
-    assert ours[0] == theirs[0]
-    assert len(ours[1]) == len(theirs[1]) and ours[1] == theirs[1]
-    for name, value in theirs[2].items():
-        assert np.array_equal(ours[2][name], value), name
-    assert ours[3] == theirs[3]
+    _same_runs(ours, _run(path, False, episodes))
     if "household" in path:
         assert compiled.STOP_WIDEN in stops  # a pair met a new outcome inside the compiled loop
 
@@ -117,18 +121,12 @@ def _run_shaped(path: str, use_compiled: bool, episodes: int, params=None):
     ("scenarios/houses/household.toml", 3, {"lam": 0.9}),  # replacing traces
 ])
 def test_compiled_reward_shaping_makes_the_python_loops_episodes(path, episodes, params, monkeypatch):
-    steps = []
-    real = compiled.shaped_steps
-    monkeypatch.setattr(compiled, "shaped_steps", lambda *args: (lambda out: (steps.append(int(out[0])), out)[1])(
-        real(*args)))
+    steps = _Outs(monkeypatch, 0, "shaped_steps")
     ours = _run_shaped(path, True, episodes, params)
     assert compiled.applies(ours[4]) and sum(steps) > 0.9 * sum(r[1] for r in ours[0])
     theirs = _run_shaped(path, False, episodes, params)
-    assert ours[0] == theirs[0]
-    assert len(ours[1]) == len(theirs[1]) and ours[1] == theirs[1]
-    for name, value in theirs[2].items():
-        assert np.array_equal(ours[2][name], value), name
-    assert ours[3] == theirs[3] and ours[5] == theirs[5]
+    _same_runs(ours, theirs)
+    assert ours[5] == theirs[5]
     agent, other = ours[4].agent, theirs[4].agent
     assert np.array_equal(agent.trace_pairs, other.trace_pairs) and np.array_equal(agent.traces, other.traces)
 
@@ -161,17 +159,9 @@ def _run_dyna(path: str, use_compiled: bool, episodes: int, capacity: int | None
     ("scenarios/houses/household.toml", 2, 1),  # a model that must widen
 ])
 def test_compiled_dyna_q_makes_the_python_loops_episodes(path, episodes, capacity, monkeypatch):
-    stops = []
-    real = compiled.dyna_steps
-    monkeypatch.setattr(compiled, "dyna_steps", lambda *args: (lambda out: (stops.append(int(out[0])), out)[1])(
-        real(*args)))
+    stops = _Outs(monkeypatch, 0, "dyna_steps")
     ours = _run_dyna(path, True, episodes, capacity)
     assert compiled.applies(ours[4]) and stops
-    theirs = _run_dyna(path, False, episodes, capacity)
-    assert ours[0] == theirs[0]
-    assert len(ours[1]) == len(theirs[1]) and ours[1] == theirs[1]
-    for name, value in theirs[2].items():
-        assert np.array_equal(ours[2][name], value), name
-    assert ours[3] == theirs[3]
+    _same_runs(ours, _run_dyna(path, False, episodes, capacity))
     if capacity:
         assert 1 in stops  # a pair met a new outcome inside the compiled loop: Python widened the model

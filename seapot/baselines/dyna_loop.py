@@ -20,9 +20,9 @@ import numpy as np
 
 from seapot.baselines.dyna_q import _plan
 from seapot.baselines.shaped_loop import _greedy
-from seapot.model import _record
+from seapot.model import _link, _record
+from seapot.rmax_loop import table_step
 
-TURN_LEFT, TURN_RIGHT = 1, 2
 STOP_PYTHON, STOP_WIDEN = 0, 1  # as in seapot.rmax_loop
 
 
@@ -48,16 +48,7 @@ def dyna_steps(s, t_left, nxt, reward, may_end, slip, slips, noisy, n_noise, q, 
             a = actions[rng.integers(0, actions.shape[0])]
         else:
             a = _greedy(q, s, rng, best)
-        act = a
-        if slip > 0.0:
-            u = slips[ui]
-            ui += 1
-            if u < slip:
-                act = TURN_LEFT if u < 0.5 * slip else TURN_RIGHT
-        s2 = nxt[s, act]
-        r = reward[s, act]
-        if noisy:
-            ni += 1
+        s2, r, ui, ni = table_step(s, a, nxt, reward, slip, slips, ui, noisy, ni)
         top = q[s2, 0]  # QTable.update, no episode end
         for b in range(1, a_count):
             if q[s2, b] > top:
@@ -71,11 +62,7 @@ def dyna_steps(s, t_left, nxt, reward, may_end, slip, slips, noisy, n_noise, q, 
             pairs[n_pairs] = s * a_count + a
             n_pairs += 1
         if count[s, a, k] == 1:  # TabularModel._add_edge
-            pred_pair[n_edges] = s * a_count + a
-            pred_slot[n_edges] = k
-            pred_next[n_edges] = pred_head[s2]
-            pred_head[s2] = n_edges
-            n_edges += 1
+            n_edges = _link(pred_head, pred_next, pred_pair, pred_slot, n_edges, s2, s * a_count + a, k)
         if planning_steps:
             _plan(q, succ, done, count, reward_sum, total, n_slots, pairs, n_pairs,
                   rng.random(2 * planning_steps), alpha, gamma)

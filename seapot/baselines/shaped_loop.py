@@ -17,7 +17,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-TURN_LEFT, TURN_RIGHT = 1, 2
+from seapot.rmax_loop import table_step
+
 
 
 @numba.njit(cache=True)
@@ -100,16 +101,7 @@ def shaped_steps(s, t_left, nxt, reward, may_end, slip, slips, noisy, n_noise, q
         if pending:
             n_live = _learn(q, phi, source_policy, alpha, beta, gamma, scale, lam, trace_min, pairs, traces,
                             n_live, p_s, p_a, p_r, p_s2, a)
-        act = a
-        if slip > 0.0:
-            u = slips[ui]
-            ui += 1
-            if u < slip:
-                act = TURN_LEFT if u < 0.5 * slip else TURN_RIGHT
-        s2 = nxt[s, act]
-        r = reward[s, act]
-        if noisy:
-            ni += 1
+        s2, r, ui, ni = table_step(s, a, nxt, reward, slip, slips, ui, noisy, ni)
         trace_s[steps], trace_a[steps], trace_r[steps] = s, a, r
         steps += 1
         pending, p_s, p_a, p_r, p_s2 = True, s, a, r, s2

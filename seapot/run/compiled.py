@@ -75,9 +75,7 @@ def _compiled_steps(session) -> None:
     slips, noise = env.random_ahead()
     if model.n_edges >= model.pred_next.shape[0]:
         model.grow_edges()  # only room: the edges and the order of their use are unchanged
-    trace_s = np.empty(t_left, np.int64)
-    trace_a = np.empty(t_left, np.int64)
-    trace_r = np.empty(t_left, np.float64)
+    trace_s, trace_a, trace_r = _traces(t_left)
     arrays = learner.arrays
     (stop, steps, s, ui, ni, n_edges, size, _, last_backups, backups, a, r, s2) = learn_steps(
         int(driver.state), t_left, nxt, reward, may_end, float(env.slip), slips, 0, env.sensor_noise != 0.0,
@@ -94,9 +92,7 @@ def _compiled_steps(session) -> None:
         learner.last_backups = int(last_backups)
     pending = stop == STOP_WIDEN
     env.advance(s2 if pending else s, steps + pending, ui, ni)
-    nexts = np.append(trace_s[1:steps], s)
-    for i in range(steps):
-        _account(driver, int(trace_s[i]), int(trace_a[i]), float(trace_r[i]), int(nexts[i]))
+    _replay(driver, trace_s, trace_a, trace_r, steps, s)
     if pending:  # the step was taken: the model widens in Python, which observes it
         learner.observe(int(s), int(a), float(r), int(s2), False)
         _account(driver, int(s), int(a), float(r), int(s2))
@@ -104,15 +100,11 @@ def _compiled_steps(session) -> None:
 
 def _shaped_steps(session) -> None:
     """`_compiled_steps` for reward shaping's one-step SARSA (`seapot.baselines.shaped_loop`)."""
-    driver, env, agent = session.driver, session.env.unwrapped, session.agent
-    t_left = env.max_steps - env.steps - 1  # the step that truncates is Python's
-    if t_left <= 0:
+    ready = _tables(session)
+    if ready is None:
         return
-    nxt, reward, ends = env.step_tables()
-    slips, noise = env.random_ahead()
-    trace_s = np.empty(t_left, np.int64)
-    trace_a = np.empty(t_left, np.int64)
-    trace_r = np.empty(t_left, np.float64)
+    driver, env, agent, t_left, (nxt, reward, ends), (slips, noise) = ready
+    trace_s, trace_a, trace_r = _traces(t_left)
     cfg, pending = agent.config, agent.pending
     p_s, p_a, p_r, p_s2 = pending if pending is not None else (0, 0, 0.0, 0)
     n_live = agent.trace_pairs.size
@@ -127,27 +119,21 @@ def _shaped_steps(session) -> None:
     agent.pending = (int(p_s), int(p_a), float(p_r), int(p_s2)) if has else None
     agent.trace_pairs, agent.traces = pairs[:n_live].copy(), traces[:n_live].copy()
     env.advance(s, steps, ui, ni)
-    nexts = np.append(trace_s[1:steps], s)
-    for i in range(steps):
-        _account(driver, int(trace_s[i]), int(trace_a[i]), float(trace_r[i]), int(nexts[i]))
+    _replay(driver, trace_s, trace_a, trace_r, steps, s)
 
 
 def _dyna_steps(session) -> None:
     """`_compiled_steps` for Dyna-Q's real steps (`seapot.baselines.dyna_loop`)."""
-    driver, env, agent = session.driver, session.env.unwrapped, session.agent
-    t_left = env.max_steps - env.steps - 1  # the step that truncates is Python's
-    if t_left <= 0:
+    ready = _tables(session)
+    if ready is None:
         return
-    nxt, reward, ends = env.step_tables()
-    slips, noise = env.random_ahead()
+    driver, env, agent, t_left, (nxt, reward, ends), (slips, noise) = ready
     m, cfg = agent.model, agent.config
     if m.n_edges >= m.pred_next.shape[0]:
         m.grow_edges()  # only room: the edges and the order of their use are unchanged
     while agent.pairs.size < agent.n_pairs + t_left:  # room for a new pair every step
         agent.pairs = np.concatenate([agent.pairs, np.zeros_like(agent.pairs)])
-    trace_s = np.empty(t_left, np.int64)
-    trace_a = np.empty(t_left, np.int64)
-    trace_r = np.empty(t_left, np.float64)
+    trace_s, trace_a, trace_r = _traces(t_left)
     stop, steps, s, ui, ni, n_edges, n_pairs, a, r, s2 = dyna_steps(
         int(driver.state), t_left, nxt, reward, ends.any(axis=1), float(env.slip), slips,
         env.sensor_noise != 0.0, noise.shape[0], agent.table.q, agent.table.actions, cfg.alpha, cfg.gamma,
@@ -157,9 +143,7 @@ def _dyna_steps(session) -> None:
     m.n_edges, agent.n_pairs = int(n_edges), int(n_pairs)
     pending = stop == DYNA_STOP_WIDEN
     env.advance(s2 if pending else s, steps + pending, ui, ni)
-    nexts = np.append(trace_s[1:steps], s)
-    for i in range(steps):
-        _account(driver, int(trace_s[i]), int(trace_a[i]), float(trace_r[i]), int(nexts[i]))
+    _replay(driver, trace_s, trace_a, trace_r, steps, s)
     if pending:  # Q was updated; the model widens here, then the step's planning
         s, a, r, s2 = int(s), int(a), float(r), int(s2)
         m.update(s, a, r, s2, False)
@@ -167,6 +151,28 @@ def _dyna_steps(session) -> None:
             _plan(agent.table.q, m.succ, m.done, m.count, m.reward_sum, m.total, m.n_slots, agent.pairs,
                   agent.n_pairs, agent.rng.random(2 * cfg.planning_steps), cfg.alpha, cfg.gamma)
         _account(driver, s, a, r, s2)
+
+
+def _tables(session):
+    """(driver, env, agent, steps the loop may take, the env's tables, its draws ahead), or
+    None when only the step that truncates is left (that one is Python's)."""
+    driver, env = session.driver, session.env.unwrapped
+    t_left = env.max_steps - env.steps - 1
+    if t_left <= 0:
+        return None
+    return driver, env, session.agent, t_left, env.step_tables(), env.random_ahead()
+
+
+def _traces(t_left: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Room for the states, actions and rewards of up to `t_left` compiled steps."""
+    return np.empty(t_left, np.int64), np.empty(t_left, np.int64), np.empty(t_left, np.float64)
+
+
+def _replay(driver, trace_s, trace_a, trace_r, steps: int, s: int) -> None:
+    """The driver's part of `steps` compiled steps, in order (the last one ended in `s`)."""
+    nexts = np.append(trace_s[1:steps], s)
+    for i in range(steps):
+        _account(driver, int(trace_s[i]), int(trace_a[i]), float(trace_r[i]), int(nexts[i]))
 
 
 def _account(driver, s: int, a: int, r: float, s2: int) -> None:
