@@ -91,6 +91,11 @@ class DynaQAgent:
 
     def observe(self, state, action, reward, next_state, features, done) -> None:
         self.table.update(state, action, reward, next_state, done)
+        self.model_step(state, action, reward, next_state, done)
+
+    def model_step(self, state, action, reward, next_state, done) -> None:
+        """What a real step does after its Q-learning update: count it, then plan (also where
+        `seapot.run.compiled` hands a step back to Python for the model to widen)."""
         m = self.model
         if m.total[state, action] == 0:
             if self.n_pairs == self.pairs.size:

@@ -19,7 +19,7 @@ import numpy as np
 from seapot.adapter import InfoStateAdapter
 from seapot.baselines.dyna_loop import STOP_WIDEN as DYNA_STOP_WIDEN
 from seapot.baselines.dyna_loop import dyna_steps
-from seapot.baselines.dyna_q import DynaQAgent, _plan
+from seapot.baselines.dyna_q import DynaQAgent
 from seapot.baselines.reward_shaping import RewardShapingAgent
 from seapot.baselines.shaped_loop import shaped_steps
 from seapot.events import StepTaken
@@ -59,20 +59,17 @@ def run_episode(session) -> tuple[float, int, bool]:
 
 
 def _compiled_steps(session) -> None:
-    kind = _kind(session.agent)
-    if kind == "shaped":
-        return _shaped_steps(session)
-    if kind == "dyna":
-        return _dyna_steps(session)
-    driver, env = session.driver, session.env.unwrapped
-    learner: RMaxAgent = session.agent.learner
+    ready = _tables(session)
+    if ready is not None:
+        _LOOPS[_kind(session.agent)](*ready)
+
+
+def _rmax_steps(driver, env, agent, t_left, tables, draws) -> None:
+    """R-MAX's steps (`seapot.rmax_loop`)."""
+    (nxt, reward, ends), (slips, noise) = tables, draws
+    learner: RMaxAgent = agent.learner
     model, sweeper, cfg = learner.model, learner.sweeper, learner.config
-    t_left = env.max_steps - env.steps - 1  # the step that truncates is Python's
-    if t_left <= 0:
-        return
-    nxt, reward, ends = env.step_tables()
     may_end = ends.any(axis=1)  # states from which some action may end the episode
-    slips, noise = env.random_ahead()
     if model.n_edges >= model.pred_next.shape[0]:
         model.grow_edges()  # only room: the edges and the order of their use are unchanged
     trace_s, trace_a, trace_r = _traces(t_left)
@@ -84,8 +81,7 @@ def _compiled_steps(session) -> None:
         learner.known, learner.allowed, learner.pinned, learner.terminal_bonus, arrays.cont, arrays.rsa,
         learner.value, sweeper.propagated, sweeper.heap, sweeper.pos, sweeper.key, sweeper.size,
         cfg.gamma, sweeper.threshold, cfg.replan_budget, cfg.m, cfg.update_known, cfg.refresh == "doubling",
-        session.agent.rng,
-        trace_s, trace_a, trace_r)
+        agent.rng, trace_s, trace_a, trace_r)
     model.n_edges, sweeper.size = int(n_edges), int(size)
     sweeper.backups += int(backups)
     if steps:
@@ -98,12 +94,9 @@ def _compiled_steps(session) -> None:
         _account(driver, int(s), int(a), float(r), int(s2))
 
 
-def _shaped_steps(session) -> None:
-    """`_compiled_steps` for reward shaping's one-step SARSA (`seapot.baselines.shaped_loop`)."""
-    ready = _tables(session)
-    if ready is None:
-        return
-    driver, env, agent, t_left, (nxt, reward, ends), (slips, noise) = ready
+def _shaped_steps(driver, env, agent, t_left, tables, draws) -> None:
+    """Reward shaping's SARSA (`seapot.baselines.shaped_loop`)."""
+    (nxt, reward, ends), (slips, noise) = tables, draws
     trace_s, trace_a, trace_r = _traces(t_left)
     cfg, pending = agent.config, agent.pending
     p_s, p_a, p_r, p_s2 = pending if pending is not None else (0, 0, 0.0, 0)
@@ -122,12 +115,9 @@ def _shaped_steps(session) -> None:
     _replay(driver, trace_s, trace_a, trace_r, steps, s)
 
 
-def _dyna_steps(session) -> None:
-    """`_compiled_steps` for Dyna-Q's real steps (`seapot.baselines.dyna_loop`)."""
-    ready = _tables(session)
-    if ready is None:
-        return
-    driver, env, agent, t_left, (nxt, reward, ends), (slips, noise) = ready
+def _dyna_steps(driver, env, agent, t_left, tables, draws) -> None:
+    """Dyna-Q's real steps (`seapot.baselines.dyna_loop`)."""
+    (nxt, reward, ends), (slips, noise) = tables, draws
     m, cfg = agent.model, agent.config
     if m.n_edges >= m.pred_next.shape[0]:
         m.grow_edges()  # only room: the edges and the order of their use are unchanged
@@ -144,13 +134,12 @@ def _dyna_steps(session) -> None:
     pending = stop == DYNA_STOP_WIDEN
     env.advance(s2 if pending else s, steps + pending, ui, ni)
     _replay(driver, trace_s, trace_a, trace_r, steps, s)
-    if pending:  # Q was updated; the model widens here, then the step's planning
-        s, a, r, s2 = int(s), int(a), float(r), int(s2)
-        m.update(s, a, r, s2, False)
-        if cfg.planning_steps:
-            _plan(agent.table.q, m.succ, m.done, m.count, m.reward_sum, m.total, m.n_slots, agent.pairs,
-                  agent.n_pairs, agent.rng.random(2 * cfg.planning_steps), cfg.alpha, cfg.gamma)
-        _account(driver, s, a, r, s2)
+    if pending:  # Q was updated; the model widens in Python, which counts and plans
+        agent.model_step(int(s), int(a), float(r), int(s2), False)
+        _account(driver, int(s), int(a), float(r), int(s2))
+
+
+_LOOPS = {"rmax": _rmax_steps, "shaped": _shaped_steps, "dyna": _dyna_steps}
 
 
 def _tables(session):
