@@ -353,8 +353,11 @@ def test_the_event_log_shows_the_change_and_pause_on_change_stops_there(browser,
 
 def test_switching_scenario_reframes_every_open_page(browser, app):
     page = open_page(browser, f"http://127.0.0.1:{app.port}")
+    # The page eases to the server's pose; on a loaded machine (a cold numba cache compiling
+    # beside it) the easing can outlast settle_camera's stillness check, so wait for the pose.
+    wait_camera(page, lambda pos, _: np.allclose(pos, app.camera.pose(page=PAGE)["position"], atol=0.5),
+                "reached the server's pose")
     before, _ = camera(page)
-    assert np.allclose(before, app.camera.pose(page=PAGE)["position"], atol=0.5)
     app.restart(resolve_scenario("minecraft"))
     want = np.array(app.camera.pose(page=PAGE)["position"])
     assert np.linalg.norm(want - before) > 5
